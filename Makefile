@@ -1,0 +1,27 @@
+# The two commands of the README's quick start: `make run` and `make test`.
+# Each creates the virtual environment in .venv when it is missing.
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-stamp
+SCENARIO ?= diagrams/fig7_distance_damping.yaml
+
+.PHONY: run test env lint
+
+env: $(STAMP)
+
+$(STAMP): pyproject.toml
+	python3 -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+run: $(STAMP)
+	$(VENV)/bin/mmdrake run $(SCENARIO)
+
+lint: $(STAMP)
+	$(PY) -m ruff check mmdrake tests examples
+
+test: $(STAMP)
+	bash scripts/ensure-chromium.sh
+	$(PY) -m ruff check mmdrake tests examples
+	$(PY) -m pytest

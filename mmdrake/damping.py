@@ -1,0 +1,85 @@
+"""Artificial damping functions (paper 4.4, figure 2) and the system that evaluates them.
+
+Each joint's damping c_i sets its speed from its pseudo-torque, qdot_i = tau_i / c_i
+(eq. 1). A damping function is constant or piecewise-linear in the distance from
+the end effector to the goal, held constant beyond its first and last breakpoints.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from mmdrake.robot import RATES
+
+
+class PiecewiseLinear:
+    """c(d): linear between breakpoints (d_k, c_k), constant outside them."""
+
+    def __init__(self, distances, values):
+        self.distances = np.asarray(distances, dtype=float).reshape(-1)
+        self.values = np.asarray(values, dtype=float).reshape(-1)
+        if self.values.size == 0:
+            raise ValueError("needs at least one value")
+        if self.values.size == 1 and self.distances.size == 0:
+            self.distances = np.zeros(1)
+        if self.distances.size != self.values.size:
+            raise ValueError(f"{self.distances.size} distances for "
+                             f"{self.values.size} values")
+        if not np.all(np.isfinite(self.values)) or np.any(self.values <= 0):
+            raise ValueError(f"values must be positive and finite, got "
+                             f"{self.values.tolist()}")
+        if not np.all(np.isfinite(self.distances)) or np.any(self.distances < 0):
+            raise ValueError("distances must be finite and not negative")
+        if np.any(np.diff(self.distances) <= 0):
+            raise ValueError("distances must increase strictly")
+
+    @property
+    def is_constant(self) -> bool:
+        return bool(np.all(self.values == self.values[0]))
+
+    def __call__(self, distance: float) -> float:
+        return float(np.interp(distance, self.distances, self.values))
+
+
+def paper_damping() -> dict[str, PiecewiseLinear]:
+    """Figure 2's shape: base damping rises near the goal, arm damping falls.
+
+    Far from the goal (beyond 2.0 m) the base moves freely and the arm is stiff;
+    between 2.0 m and 0.5 m the base damping rises 10x and the arm's falls 10x,
+    so the arm preshapes as the base arrives. The numbers are this project's; the
+    paper gives only the shape.
+    """
+    base = PiecewiseLinear([0.5, 2.0], [10.0, 1.0])
+    arm = PiecewiseLinear([0.5, 2.0], [1.0, 10.0])
+    return {"steer": base, "drive": base, "waist": arm, "shoulder": arm,
+            "elbow": arm, "wrist_tilt": arm, "wrist_twist": arm}
+
+
+class ArtificialDamping(LeafSystem):
+    """Evaluates one damping function per rate (steer, drive, five arm joints).
+
+    Input  `goal_distance` (1): distance from the end effector to the goal (m).
+    Output `damping` (7): c_i for each of `RATES`, in that order.
+    """
+
+    def __init__(self, functions: dict[str, PiecewiseLinear]):
+        super().__init__()
+        missing = set(RATES) - set(functions)
+        if missing:
+            raise ValueError(f"no damping function for {sorted(missing)}")
+        self._functions = [functions[n] for n in RATES]
+        self._constant = all(f.is_constant for f in self._functions)
+        self._constant_values = np.array([f.values[0] for f in self._functions])
+        self.DeclareVectorInputPort("goal_distance", 1)
+        self.DeclareVectorOutputPort("damping", BasicVector(len(RATES)), self._calc)
+
+    def functions(self) -> dict[str, PiecewiseLinear]:
+        return dict(zip(RATES, self._functions))
+
+    def _calc(self, context, output):
+        if self._constant:
+            output.SetFromVector(self._constant_values)
+            return
+        d = self.get_input_port(0).Eval(context)[0]
+        output.SetFromVector([f(d) for f in self._functions])

@@ -1,0 +1,132 @@
+"""The robot model: the MRV-2 base and A251 arm as one kinematic chain (paper 3, 5.1).
+
+Loads `models/mrv2_a251.urdf` through Drake's Parser (`package://mmdrake/...`) and
+gathers, once, everything the controller needs by name: joint position indices,
+limits, the gripper tip frame and which collision geometry is a limb (cylindrical
+field) or a joint (spherical field).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from pathlib import Path
+
+import numpy as np
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import ModelInstanceIndex
+
+MODEL_URL = "package://mmdrake/mrv2_a251.urdf"
+
+# Joint names in the order the plant's positions use them (looked up by name).
+JOINTS = ("base_x", "base_y", "steer", "waist", "shoulder", "elbow",
+          "wrist_tilt", "wrist_twist")
+ARM_JOINTS = ("waist", "shoulder", "elbow", "wrist_tilt", "wrist_twist")
+# The commanded rates: steering rate, drive speed along the wheels, five arm rates.
+RATES = ("steer", "drive") + ARM_JOINTS
+
+# Published figures (paper 5.1): steering 75 deg/s, drive 4 ft/s.
+DRIVE_SPEED_LIMIT = 1.22          # m/s
+BASE_RADIUS = 0.343               # m, 27 in across
+BASE_HEIGHT = 0.61                # m, 2 ft
+SHOULDER_HEIGHT = 0.864           # m above the floor: base top + 0.254 m
+L4, L5, L6 = 0.254, 0.254, 0.152  # upper arm, forearm, wrist-tilt axis to tip (m)
+REACH = L4 + L5 + L6              # 0.66 m, the paper's 26 in
+TIP_FRAME = "gripper_tip"
+
+
+def models_dir() -> Path:
+    """The folder holding `package.xml` and the model files."""
+    env = os.environ.get("MMDRAKE_MODELS")
+    return Path(env) if env else Path(__file__).resolve().parents[1] / "models"
+
+
+def make_parser(plant: MultibodyPlant) -> Parser:
+    """A Parser that resolves `package://mmdrake/...` to `models/`."""
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(models_dir() / "package.xml"))
+    return parser
+
+
+def add_robot(plant: MultibodyPlant) -> ModelInstanceIndex:
+    """Adds the MRV-2 + A251 model to an unfinalized plant."""
+    (instance,) = make_parser(plant).AddModels(url=MODEL_URL)
+    return instance
+
+
+@dataclasses.dataclass(frozen=True)
+class GeometryInfo:
+    """What a robot collision geometry stands for, resolved once at construction.
+
+    kind: "limb" (cylindrical field about a limb's axis) or "joint" (spherical field
+    about a joint), from the geometry's name in the model file.
+    body: index of the body it is attached to.
+    X_BG: its pose in the body frame; p_GBo: the body origin (the limb's joint) in
+    the geometry frame.
+    """
+
+    name: str
+    kind: str
+    body: int
+    X_BG: object
+    p_GBo: np.ndarray
+
+
+class RobotModel:
+    """Name-resolved facts about the robot in a finalized plant."""
+
+    def __init__(self, plant: MultibodyPlant, instance: ModelInstanceIndex):
+        self.plant = plant
+        self.instance = instance
+        self.q_index = {n: plant.GetJointByName(n, instance).position_start()
+                        for n in JOINTS}
+        self.v_index = {n: plant.GetJointByName(n, instance).velocity_start()
+                        for n in JOINTS}
+        self.arm_q = np.array([self.q_index[n] for n in ARM_JOINTS])
+        self.arm_v = np.array([self.v_index[n] for n in ARM_JOINTS])
+        self.nq = plant.num_positions()
+        self.nv = plant.num_velocities()
+        self.q_lower = plant.GetPositionLowerLimits()
+        self.q_upper = plant.GetPositionUpperLimits()
+        vmax = plant.GetVelocityUpperLimits()
+        self.rate_limits = np.array(
+            [vmax[self.v_index["steer"]], DRIVE_SPEED_LIMIT]
+            + [vmax[self.v_index[n]] for n in ARM_JOINTS])
+        self.tip_frame = plant.GetFrameByName(TIP_FRAME, instance)
+        self.tip_body = self.tip_frame.body().index()
+        self.p_BTip = self.tip_frame.GetFixedPoseInBodyFrame().translation().copy()
+        self.base_body = plant.GetBodyByName("base", instance).index()
+
+    def default_positions(self) -> np.ndarray:
+        """All zero: the base at the origin, wheels along +x, arm straight up."""
+        return np.zeros(self.nq)
+
+    def positions_from_dict(self, values: dict[str, float]) -> np.ndarray:
+        q = self.default_positions()
+        for name, value in values.items():
+            q[self.q_index[name]] = value
+        return q
+
+    def collision_geometries(self, inspector) -> dict:
+        """GeometryId -> GeometryInfo for every robot collision geometry."""
+        plant = self.plant
+        out = {}
+        for body_index in plant.GetBodyIndices(self.instance):
+            body = plant.get_body(body_index)
+            for gid in plant.GetCollisionGeometriesForBody(body):
+                name = inspector.GetName(gid).split("::")[-1]
+                kind = "joint" if name.startswith("joint_") else "limb"
+                X_BG = inspector.GetPoseInFrame(gid)
+                out[gid] = GeometryInfo(name=name, kind=kind, body=int(body_index),
+                                        X_BG=X_BG,
+                                        p_GBo=X_BG.inverse().translation().copy())
+        return out
+
+
+def make_robot_plant() -> tuple[MultibodyPlant, RobotModel]:
+    """A finalized plant holding only the robot (for kinematics without a diagram)."""
+    plant = MultibodyPlant(0.0)
+    instance = add_robot(plant)
+    plant.Finalize()
+    return plant, RobotModel(plant, instance)

@@ -1,0 +1,129 @@
+"""Running a scenario: simulate the diagram, then report what happened (JSON-ready)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Callable
+
+import importlib.metadata
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import EventStatus
+
+from mmdrake import scenario as sc
+from mmdrake.diagram import MobileManipulatorDiagram, build_diagram
+from mmdrake.robot import RATES
+
+
+@dataclasses.dataclass
+class RunResult:
+    """A finished run: its status, report and logged trajectory."""
+
+    built: MobileManipulatorDiagram
+    status: str
+    report: dict
+    trajectory: dict
+
+
+def simulate(built: MobileManipulatorDiagram, *,
+             progress: Callable[[float, float], None] | None = None,
+             chunk: float = 0.5) -> RunResult:
+    """Simulates a built diagram until the goal is reached, the robot is stuck, or
+    the scenario's duration ends. `progress(t, duration)` is called as it goes."""
+    s = built.scenario
+    monitor = built.monitor
+    monitor.reset()
+    simulator = Simulator(built.diagram)
+
+    def check(root_context):
+        if monitor.status is not None:
+            return EventStatus.ReachedTermination(built.diagram, monitor.status)
+        return EventStatus.Succeeded()
+
+    simulator.set_monitor(check)
+    wall = time.perf_counter()
+    simulator.Initialize()
+    t = 0.0
+    while monitor.status is None and t < s.duration:
+        t = min(s.duration, t + chunk)
+        simulator.AdvanceTo(t)
+        if progress is not None:
+            progress(simulator.get_context().get_time(), s.duration)
+    wall = time.perf_counter() - wall
+    status = monitor.status or "timeout"
+    traj = monitor.trajectory()
+    report = make_report(built, status, traj, wall)
+    return RunResult(built=built, status=status, report=report, trajectory=traj)
+
+
+def run_scenario(scenario: sc.Scenario, *, meshcat=None, progress=None,
+                 source: str = "<scenario>", extra_schemas=()) -> RunResult:
+    """Builds and simulates one scenario."""
+    built = build_diagram(scenario, meshcat=meshcat, source=source,
+                          extra_schemas=extra_schemas)
+    return simulate(built, progress=progress)
+
+
+def _finite_or_none(x):
+    return None if x is None or not math.isfinite(x) else float(x)
+
+
+def make_report(built: MobileManipulatorDiagram, status: str, traj: dict,
+                wall_time: float) -> dict:
+    """The run report: status, time to goal, clearance, path, peak speeds."""
+    s = built.scenario
+    robot = built.robot
+    t, q, rates = traj["t"], traj["q"], traj["rates"]
+    xy = q[:, [robot.q_index["base_x"], robot.q_index["base_y"]]]
+    path = float(np.sum(np.linalg.norm(np.diff(xy, axis=0), axis=1))) if len(t) > 1 else 0.0
+    # Realized speeds: what the integrator applied between logged steps.
+    h = s.control_period
+    dq = np.diff(q, axis=0) / h if len(t) > 1 else np.zeros((0, q.shape[1]))
+    realized = {"drive": np.linalg.norm(np.diff(xy, axis=0), axis=1) / h if len(t) > 1
+                else np.zeros(0)}
+    for name in RATES:
+        if name != "drive":
+            realized[name] = np.abs(dq[:, robot.q_index[name]])
+    peak = {n: float(realized[n].max(initial=0.0)) for n in RATES}
+    limits = dict(zip(RATES, robot.rate_limits.tolist()))
+    min_clearance, part, obstacle = built.monitor.closest
+    sim_time = float(t[-1]) if len(t) else 0.0
+    return {
+        "scenario": s.name,
+        "status": status,
+        "time_to_goal": float(built.monitor.status_time) if status == "reached" else None,
+        "stopped_at": _finite_or_none(built.monitor.status_time),
+        "simulated_time": sim_time,
+        "final_error": float(traj["goal_distance"][-1]) if len(t) else None,
+        "min_clearance": _finite_or_none(min_clearance),
+        "min_clearance_between": [part, obstacle] if obstacle else None,
+        "base_path_length": path,
+        "base_straight_line": float(np.linalg.norm(xy[-1] - xy[0])) if len(t) else 0.0,
+        "peak_speeds": peak,
+        "speed_limits": limits,
+        "peak_commanded_rates": {n: float(np.abs(rates[:, i]).max(initial=0.0))
+                                 for i, n in enumerate(RATES)},
+        "steps": int(len(t)),
+        "control_period": h,
+        "wall_time": wall_time,
+        "realtime_factor": sim_time / wall_time if wall_time > 0 else None,
+        "seed": s.seed,
+        "drake_version": importlib.metadata.version("drake"),
+    }
+
+
+def summary_line(report: dict) -> str:
+    """One line: name, status, time to goal, error, clearance, wall time."""
+    ttg = report["time_to_goal"]
+    clear = report["min_clearance"]
+    return (f"{report['scenario']}: {report['status']}"
+            + (f" in {ttg:.2f} s" if ttg is not None else
+               f" at {report['simulated_time']:.2f} s")
+            + f", final error {report['final_error'] * 1000:.1f} mm"
+            + (f", min clearance {clear:.3f} m" if clear is not None else
+               ", no obstacles")
+            + f", base path {report['base_path_length']:.2f} m"
+            + f", wall {report['wall_time']:.2f} s")
