@@ -16,12 +16,13 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
+	bash scripts/setup-system.sh run
 	$(VENV)/bin/mmdrake run $(SCENARIO)
 
 lint: $(STAMP)
 	$(PY) -m ruff check mmdrake tests examples
 
 test: $(STAMP)
-	bash scripts/ensure-chromium.sh
+	bash scripts/setup-system.sh test
 	$(PY) -m ruff check mmdrake tests examples
 	$(PY) -m pytest
