@@ -2,7 +2,7 @@
 # straight path, at arm height too, so the base and the arm are both repelled.
 name: fig5_one_obstacle
 description: "Cameron et al. 1993, figure 5: one obstacle, constant damping"
-start: {base_x: 0.8, base_y: 4.2, steer: 0.0, waist: -0.6, shoulder: 0.15, elbow: 0.3, wrist_tilt: 0.3}
+start: {base_x: 0.8, base_y: 4.2, steer: 0.0, waist: -0.6, shoulder: 0.1, elbow: 0.2, wrist_tilt: 0.2}
 goal: [4.2, 0.8, 0.5]
 obstacles:
   - name: pillar

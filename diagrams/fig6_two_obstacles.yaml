@@ -1,7 +1,7 @@
 # Paper figure 6 (Simulation 3): two obstacles along the way, constant damping.
 name: fig6_two_obstacles
 description: "Cameron et al. 1993, figure 6: two obstacles, constant damping"
-start: {base_x: 0.8, base_y: 4.2, steer: 0.0, waist: -0.6, shoulder: 0.15, elbow: 0.3, wrist_tilt: 0.3}
+start: {base_x: 0.8, base_y: 4.2, steer: 0.0, waist: -0.6, shoulder: 0.1, elbow: 0.2, wrist_tilt: 0.2}
 goal: [4.2, 0.8, 0.5]
 obstacles:
   - name: pillar

@@ -4,17 +4,19 @@
 # preshapes on the way in and finishes as the base stops.
 name: fig7_distance_damping
 description: "Cameron et al. 1993, figure 7: distance-dependent damping, no obstacles"
-start: {base_x: 0.8, base_y: 4.2, steer: 0.0, waist: -0.6, shoulder: 0.15, elbow: 0.3, wrist_tilt: 0.3}
+start: {base_x: 0.8, base_y: 4.2, steer: 0.0, waist: -0.6, shoulder: 0.1, elbow: 0.2, wrist_tilt: 0.2}
 goal: [4.2, 0.8, 0.5]
 room: {size: [5.0, 5.0]}
 duration: 30.0
 control_period: 0.01
 controller:
   damping:
-    steer: {distances: [0.5, 2.0], values: [10.0, 1.0]}
-    drive: {distances: [0.5, 2.0], values: [10.0, 1.0]}
-    waist: {distances: [0.5, 2.0], values: [1.0, 10.0]}
-    shoulder: {distances: [0.5, 2.0], values: [1.0, 10.0]}
-    elbow: {distances: [0.5, 2.0], values: [1.0, 10.0]}
-    wrist_tilt: {distances: [0.5, 2.0], values: [1.0, 10.0]}
-    wrist_twist: {distances: [0.5, 2.0], values: [1.0, 10.0]}
+    # Figure 2's shape: base damping rises 5x from 1.2 m to 0.3 m from the goal,
+    # arm damping falls 20x from 1.6 m to 0.4 m.
+    steer: {distances: [0.3, 1.2], values: [5.0, 1.0]}
+    drive: {distances: [0.3, 1.2], values: [5.0, 1.0]}
+    waist: {distances: [0.4, 1.6], values: [0.5, 10.0]}
+    shoulder: {distances: [0.4, 1.6], values: [0.5, 10.0]}
+    elbow: {distances: [0.4, 1.6], values: [0.5, 10.0]}
+    wrist_tilt: {distances: [0.4, 1.6], values: [0.5, 10.0]}
+    wrist_twist: {distances: [0.4, 1.6], values: [0.5, 10.0]}

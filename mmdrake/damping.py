@@ -45,13 +45,13 @@ class PiecewiseLinear:
 def paper_damping() -> dict[str, PiecewiseLinear]:
     """Figure 2's shape: base damping rises near the goal, arm damping falls.
 
-    Far from the goal (beyond 2.0 m) the base moves freely and the arm is stiff;
-    between 2.0 m and 0.5 m the base damping rises 10x and the arm's falls 10x,
-    so the arm preshapes as the base arrives. The numbers are this project's; the
-    paper gives only the shape.
+    Far from the goal the base moves freely and the arm is stiff; from 1.2 m to
+    0.3 m the base damping rises 5x, from 1.6 m to 0.4 m the arm's falls 20x, so
+    the arm preshapes as the base arrives (the values of diagrams/fig7). The
+    numbers are this project's; the paper gives only the shape.
     """
-    base = PiecewiseLinear([0.5, 2.0], [10.0, 1.0])
-    arm = PiecewiseLinear([0.5, 2.0], [1.0, 10.0])
+    base = PiecewiseLinear([0.3, 1.2], [5.0, 1.0])
+    arm = PiecewiseLinear([0.4, 1.6], [0.5, 10.0])
     return {"steer": base, "drive": base, "waist": arm, "shoulder": arm,
             "elbow": arm, "wrist_tilt": arm, "wrist_twist": arm}
 
@@ -75,7 +75,7 @@ class ArtificialDamping(LeafSystem):
         self.DeclareVectorOutputPort("damping", BasicVector(len(RATES)), self._calc)
 
     def functions(self) -> dict[str, PiecewiseLinear]:
-        return dict(zip(RATES, self._functions))
+        return dict(zip(RATES, self._functions, strict=True))
 
     def _calc(self, context, output):
         if self._constant:

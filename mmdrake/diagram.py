@@ -10,13 +10,21 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
-from pydrake.geometry import (Box as DrakeBox, CollisionFilterDeclaration,
-                              Cylinder as DrakeCylinder, GeometrySet, Meshcat,
-                              MeshcatVisualizer, MeshcatVisualizerParams, Role,
-                              SceneGraph, Sphere as DrakeSphere)
+from pydrake.geometry import Box as DrakeBox
+from pydrake.geometry import (
+    CollisionFilterDeclaration,
+    GeometrySet,
+    Meshcat,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    Role,
+    SceneGraph,
+)
+from pydrake.geometry import Cylinder as DrakeCylinder
+from pydrake.geometry import Sphere as DrakeSphere
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
@@ -145,7 +153,8 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
     # Geometry ids resolved once; the robot's own pairs filtered out.
     inspector = scene_graph.model_inspector()
     robot_geometries = robot.collision_geometries(inspector)
-    obstacle_names = {gid: ob.name for gid, ob in zip(obstacle_ids, s.obstacles)}
+    obstacle_names = {gid: ob.name
+                      for gid, ob in zip(obstacle_ids, s.obstacles, strict=True)}
     scene_graph.collision_filter_manager().Apply(
         CollisionFilterDeclaration().ExcludeWithin(GeometrySet(list(robot_geometries))))
 

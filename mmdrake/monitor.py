@@ -54,6 +54,7 @@ class RunMonitor(LeafSystem):
         self.rows: dict[str, list] = {k: [] for k in (
             "t", "q", "rates", "tip", "goal_distance", "clearance")}
         self.closest: tuple[float, str, str] = (np.inf, "", "")
+        self.part_clearance: dict[str, float] = {}
         self.status: str | None = None
         self.status_time: float | None = None
         self._best = np.inf
@@ -74,6 +75,9 @@ class RunMonitor(LeafSystem):
                 continue
             if pair.distance < best:
                 best = pair.distance
+            part = self._geometry_names[robot_id]
+            if pair.distance < self.part_clearance.get(part, np.inf):
+                self.part_clearance[part] = pair.distance
             if pair.distance < self.closest[0]:
                 self.closest = (pair.distance, self._geometry_names[robot_id],
                                 self._obstacles[obstacle_id])

@@ -16,7 +16,7 @@ contribution separate, as the paper's independent agents.
 from __future__ import annotations
 
 import dataclasses
-from typing import Iterator
+from collections.abc import Iterator
 
 import numpy as np
 

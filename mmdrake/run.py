@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib.metadata
 import math
 import time
-from typing import Callable
-
-import importlib.metadata
+from collections.abc import Callable
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
@@ -88,7 +87,7 @@ def make_report(built: MobileManipulatorDiagram, status: str, traj: dict,
         if name != "drive":
             realized[name] = np.abs(dq[:, robot.q_index[name]])
     peak = {n: float(realized[n].max(initial=0.0)) for n in RATES}
-    limits = dict(zip(RATES, robot.rate_limits.tolist()))
+    limits = dict(zip(RATES, robot.rate_limits.tolist(), strict=True))
     min_clearance, part, obstacle = built.monitor.closest
     sim_time = float(t[-1]) if len(t) else 0.0
     return {
@@ -100,6 +99,8 @@ def make_report(built: MobileManipulatorDiagram, status: str, traj: dict,
         "final_error": float(traj["goal_distance"][-1]) if len(t) else None,
         "min_clearance": _finite_or_none(min_clearance),
         "min_clearance_between": [part, obstacle] if obstacle else None,
+        "min_clearance_by_part": {k: float(v) for k, v in sorted(
+            built.monitor.part_clearance.items())},
         "base_path_length": path,
         "base_straight_line": float(np.linalg.norm(xy[-1] - xy[0])) if len(t) else 0.0,
         "peak_speeds": peak,

@@ -390,7 +390,8 @@ def validate(s: Scenario, source: str = "<scenario>") -> None:
         if isinstance(shape, Box):
             _finite_vector(shape.size, 3, source, f"{p}.shape.size")
             for j, v in enumerate(shape.size):
-                _require(v > 0, source, f"{p}.shape.size[{j}]", f"must be positive, got {v}")
+                _require(v > 0, source, f"{p}.shape.size[{j}]",
+                         f"must be positive, got {v}")
         else:
             _require(shape.radius > 0, source, f"{p}.shape.radius",
                      f"must be positive, got {shape.radius}")
@@ -429,7 +430,8 @@ def validate(s: Scenario, source: str = "<scenario>") -> None:
              f"must be in [0, influence = {a.influence}), got {a.margin}")
     _require(a.profile in RepulsionProfile.KINDS, source,
              "controller.avoid_obstacles.profile",
-             f"unknown profile '{a.profile}'; use one of {', '.join(RepulsionProfile.KINDS)}")
+             f"unknown profile '{a.profile}'; use one of "
+             f"{', '.join(RepulsionProfile.KINDS)}")
     _require(c.speed_limits in SPEED_LIMIT_MODES, source, "controller.speed_limits",
              f"unknown mode '{c.speed_limits}'; use one of {', '.join(SPEED_LIMIT_MODES)}")
     for f in dataclasses.fields(DampingConfig):

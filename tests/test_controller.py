@@ -1,0 +1,239 @@
+"""Schemas and MoveRobot (paper 4.1-4.4): J^T f, damping, limits, steering, repulsion."""
+
+import numpy as np
+import pytest
+from pydrake.multibody.tree import BodyIndex
+
+from mmdrake.damping import PiecewiseLinear
+from mmdrake.diagram import build_diagram
+from mmdrake.move_robot import MoveRobot
+from mmdrake.pseudo_wrench import PseudoWrenches
+from mmdrake.robot import BASE_RADIUS, RATES, make_robot_plant
+from mmdrake.scenario import scenario_from_data
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return make_robot_plant()[1]
+
+
+def random_q(robot, rng):
+    return rng.uniform(np.maximum(robot.q_lower, -3), np.minimum(robot.q_upper, 3))
+
+
+def random_wrenches(robot, rng, n=6):
+    bodies = [int(b) for b in robot.plant.GetBodyIndices(robot.instance)]
+    return PseudoWrenches(
+        body=rng.choice(bodies, n), p_BP=rng.normal(scale=0.2, size=(n, 3)),
+        force=rng.normal(size=(n, 3)), torque=rng.normal(size=(n, 3)),
+        source=[f"w{i}" for i in range(n)])
+
+
+def virtual_work_fd(robot, q, wrenches, eps=1e-6):
+    """tau_i = dW/dq_i: the work of the wrenches along a small move of joint i."""
+    plant = robot.plant
+    ctx = plant.CreateDefaultContext()
+    tau = np.zeros(robot.nv)
+    for i in range(robot.nq):
+        poses = []
+        for sign in (+1, -1):
+            qq = q.copy()
+            qq[i] += sign * eps
+            plant.SetPositions(ctx, qq)
+            poses.append([plant.get_body(BodyIndex(int(b))).EvalPoseInWorld(ctx)
+                          for b in wrenches.body])
+        for k, w in enumerate(wrenches):
+            Xp, Xm = poses[0][k], poses[1][k]
+            dp = (Xp.multiply(w.p_BP) - Xm.multiply(w.p_BP)) / (2 * eps)
+            dR = Xp.rotation().multiply(Xm.rotation().inverse()).matrix()
+            dtheta = np.array([dR[2, 1] - dR[1, 2], dR[0, 2] - dR[2, 0],
+                               dR[1, 0] - dR[0, 1]]) / 2 / (2 * eps)
+            tau[i] += w.force @ dp + w.torque @ dtheta
+    return tau
+
+
+def test_jacobian_transpose_matches_finite_difference_virtual_work(robot):
+    move = MoveRobot(robot, 1)
+    rng = np.random.default_rng(3)
+    for _ in range(25):
+        q = random_q(robot, rng)
+        w = random_wrenches(robot, rng)
+        np.testing.assert_allclose(move.generalized_pseudo_forces(q, w),
+                                   virtual_work_fd(robot, q, w), atol=1e-7)
+
+
+def test_base_share_maps_onto_the_synchro_drive(robot):
+    move = MoveRobot(robot, 1)
+    q = robot.default_positions()
+    q[robot.q_index["steer"]] = 0.4
+    w = PseudoWrenches(body=[robot.base_body], p_BP=[[0, 0, 0.3]], force=[[2.0, 1.0, 5.0]],
+                       torque=[[0, 0, 3.0]], steer=0.25)
+    tau = move.rate_pseudo_torques(q, w)
+    assert tau[1] == pytest.approx(2.0 * np.cos(0.4) + 1.0 * np.sin(0.4))  # drive
+    assert tau[0] == pytest.approx(0.25)  # steering: the schema's, summed
+    np.testing.assert_allclose(tau[2:], 0.0, atol=1e-12)  # no arm torque from the base
+
+
+def _eval_move_robot(robot, q, wrenches, damping, mode="scale"):
+    move = MoveRobot(robot, len(wrenches), speed_limits=mode)
+    ctx = move.CreateDefaultContext()
+    move.GetInputPort("position").FixValue(ctx, q)
+    move.GetInputPort("damping").FixValue(ctx, damping)
+    for i, w in enumerate(wrenches):
+        move.GetInputPort(f"wrenches_{i}").FixValue(ctx, w)
+    return (move.GetOutputPort("rates").Eval(ctx),
+            move.GetOutputPort("pseudo_torques").Eval(ctx), move)
+
+
+def test_rates_are_pseudo_torques_over_damping_and_schemas_sum(robot):
+    rng = np.random.default_rng(5)
+    q = random_q(robot, rng)
+    a, b = random_wrenches(robot, rng, 3), random_wrenches(robot, rng, 2)
+    for w in (a, b):
+        w.force *= 0.01
+        w.torque *= 0.01
+    damping = rng.uniform(0.5, 4.0, size=7)
+    rates, tau, _ = _eval_move_robot(robot, q, [a, b], damping)
+    np.testing.assert_allclose(rates, tau / damping, rtol=1e-12)
+    _, tau_a, _ = _eval_move_robot(robot, q, [a], damping)
+    _, tau_b, _ = _eval_move_robot(robot, q, [b], damping)
+    np.testing.assert_allclose(tau, tau_a + tau_b, atol=1e-12)  # linear sum (4.2)
+
+
+@pytest.mark.parametrize("mode", ["scale", "clip"])
+def test_speed_limits_are_respected(robot, mode):
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        q = random_q(robot, rng)
+        w = random_wrenches(robot, rng)
+        w.force *= 100
+        w.steer = 50.0
+        damping = np.ones(7)
+        rates, tau, move = _eval_move_robot(robot, q, [w], damping, mode)
+        assert np.all(np.abs(rates) <= robot.rate_limits * (1 + 1e-12))
+        if mode == "scale":
+            # Drive and arm scaled by one factor: the direction of tau/c is kept.
+            raw = (tau / damping)[1:]
+            j = np.argmax(np.abs(raw))
+            np.testing.assert_allclose(rates[1:], raw * (rates[1:][j] / raw[j]),
+                                       rtol=1e-9, atol=1e-15)
+            assert np.max(np.abs(rates[1:]) / robot.rate_limits[1:]) == pytest.approx(1.0)
+
+
+def _built(data):
+    return build_diagram(scenario_from_data(data, "test"))
+
+
+def _eval(built, q, port):
+    ctx = built.diagram.CreateDefaultContext()
+    built.integrator.GetMyMutableContextFromRoot(ctx).get_mutable_discrete_state(
+        0).SetFromVector(q)
+    system, name = port
+    return system.GetOutputPort(name).Eval(system.GetMyContextFromRoot(ctx))
+
+
+def test_zero_gain_schemas_contribute_nothing():
+    ob = {"name": "s", "shape": {"__tag__": "Sphere", "radius": 0.2},
+          "position": [1.0 + BASE_RADIUS + 0.3, 4.2, 0.4]}
+    built = _built({"obstacles": [ob], "start": {"base_x": 1.0},
+                    "controller": {"move_to_goal": {"gain": 0.0, "steer_gain": 0.0},
+                                   "avoid_obstacles": {"gain": 0.0, "steer_gain": 0.0}}})
+    q = built.start_positions()
+    goal = _eval(built, q, (built.move_to_goal, "wrenches"))
+    assert np.all(goal.force == 0) and goal.steer == 0
+    avoid = _eval(built, q, (built.avoid, "wrenches"))
+    assert len(avoid) == 0 and avoid.steer == 0
+    # The same obstacle, with gain, is in range: the zero above is the gain's doing.
+    live = _built({"obstacles": [ob], "start": {"base_x": 1.0}})
+    assert len(_eval(live, q, (live.avoid, "wrenches"))) > 0
+    np.testing.assert_array_equal(_eval(built, q, (built.move_robot, "rates")), 0.0)
+
+
+def test_steering_torque_turns_the_wheels_toward_the_goal():
+    # Goal straight "north" of the base, wheels pointing east: steer positive.
+    built = _built({"start": {"base_x": 2.0, "base_y": 1.0, "steer": 0.0},
+                    "goal": [2.0, 4.0, 0.5]})
+    q = built.start_positions()
+    w = _eval(built, q, (built.move_to_goal, "wrenches"))
+    assert w.steer == pytest.approx(np.pi / 2)
+    rates = _eval(built, q, (built.move_robot, "rates"))
+    assert rates[RATES.index("steer")] > 0
+    q[built.robot.q_index["steer"]] = 2.5  # past the goal's line: turn back
+    assert _eval(built, q, (built.move_to_goal, "wrenches")).steer < 0
+
+
+def test_goal_reached_halts_the_robot():
+    built = _built({})
+    q = built.start_positions()
+    plant = built.plant
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, q)
+    tip = built.robot.tip_frame.CalcPoseInWorld(ctx).translation()
+    near = _built({"goal": (tip + [0.01, 0, 0]).tolist()})
+    w = _eval(near, q, (near.move_to_goal, "wrenches"))
+    assert w.halt
+    np.testing.assert_array_equal(_eval(near, q, (near.move_robot, "rates")), 0.0)
+
+
+def test_repulsion_uses_signed_distance_and_pushes_away():
+    gap = 0.1
+    ob = {"name": "ball", "shape": {"__tag__": "Sphere", "radius": 0.2},
+          "position": [1.0 + BASE_RADIUS + gap + 0.2, 4.2, 0.3]}
+    built = _built({"obstacles": [ob], "start": {"base_x": 1.0, "steer": 0.5}})
+    q = built.start_positions()
+    clearance = _eval(built, q, (built.avoid, "clearance"))[0]
+    assert clearance == pytest.approx(gap, abs=1e-6)
+    w = _eval(built, q, (built.avoid, "wrenches"))
+    assert set(w.source) == {"obstacle:ball"}
+    base = w.body == built.robot.base_body
+    assert base.any()
+    f = w.force[base][0]
+    assert f[0] < 0 and abs(f[1]) < 1e-9  # straight away from the ball (-x)
+    # Linear profile: gain * (S - d) / (S - R) = 3 * (0.3 - 0.1) / 0.25.
+    assert np.linalg.norm(f) == pytest.approx(3.0 * 0.2 / 0.25, rel=1e-6)
+    assert w.steer > 0  # wheels at 0.5 rad turn toward pi, away from the ball
+    tau = _eval(built, q, (built.move_robot, "pseudo_torques"))
+    assert tau[RATES.index("drive")] < 0  # pushes the base back along its wheels
+
+
+def test_limb_repulsion_is_a_force_and_torque_on_the_limbs_joint():
+    built0 = _built({})
+    q = built0.start_positions()
+    q[built0.robot.q_index["shoulder"]] = 1.2  # upper arm leaning forward
+    plant = built0.plant
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, q)
+    X = plant.GetBodyByName("forearm").EvalPoseInWorld(ctx)
+    mid = X.multiply([0.127, 0.0, 0.0])
+    up = X.rotation().multiply([0.0, 1.0, 0.0])
+    ob = {"name": "ball", "shape": {"__tag__": "Sphere", "radius": 0.05},
+          "position": (mid + up * (0.045 + 0.05 + 0.08)).tolist()}
+    built = _built({"obstacles": [ob], "start": {"shoulder": 1.2}})
+    w = _eval(built, q, (built.avoid, "wrenches"))
+    forearm = int(plant.GetBodyByName("forearm").index())
+    limb = [k for k in range(len(w)) if w.body[k] == forearm
+            and np.allclose(w.p_BP[k], 0)]
+    assert limb, "no limb wrench on the forearm"
+    k = limb[0]
+    assert w.force[k] @ up < 0  # pushed away from the ball
+    assert np.linalg.norm(w.torque[k]) > 0  # and twisted about its joint
+    # Force + torque at the joint = the same force at the closest point (J^T f).
+    move = built.move_robot
+    at_joint = PseudoWrenches(body=[forearm], p_BP=[[0, 0, 0]], force=[w.force[k]],
+                              torque=[w.torque[k]])
+    lever = np.cross(X.translation() - mid, w.force[k])
+    assert np.linalg.norm(w.torque[k] + lever) < 0.02 * np.linalg.norm(w.torque[k])
+    at_point = PseudoWrenches(body=[forearm], p_BP=[[0.127, 0, 0]], force=[w.force[k]],
+                              torque=[[0, 0, 0]])
+    np.testing.assert_allclose(move.generalized_pseudo_forces(q, at_joint),
+                               move.generalized_pseudo_forces(q, at_point), atol=0.02)
+
+
+def test_piecewise_linear_damping():
+    f = PiecewiseLinear([0.5, 2.0], [10.0, 1.0])
+    assert f(0.0) == 10.0 and f(5.0) == 1.0 and f(1.25) == pytest.approx(5.5)
+    assert PiecewiseLinear([], [3.0])(7.0) == 3.0
+    for bad in (([0.5, 0.5], [1, 2]), ([1.0], [0.0]), ([0.1, 0.2], [1.0])):
+        with pytest.raises(ValueError):
+            PiecewiseLinear(*bad)
+
