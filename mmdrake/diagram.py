@@ -212,7 +212,8 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
 
     # The run monitor logs every control step and decides when the run ends.
     monitor = builder.AddSystem(RunMonitor(
-        robot, robot_geometries, obstacle_names, s.control_period, s.stop))
+        robot, robot_geometries, obstacle_names, s.control_period, s.stop,
+        influence=a.influence))
     monitor.set_name("run_monitor")
     builder.Connect(position, monitor.GetInputPort("position"))
     builder.Connect(move_robot.GetOutputPort("rates"), monitor.GetInputPort("rates"))
@@ -220,6 +221,7 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
                     monitor.GetInputPort("tip_position"))
     builder.Connect(move_to_goal.GetOutputPort("goal_distance"),
                     monitor.GetInputPort("goal_distance"))
+    builder.Connect(avoid.GetOutputPort("proximity"), monitor.GetInputPort("proximity"))
     builder.Connect(query, monitor.GetInputPort("query"))
 
     # Meshcat, headless, when asked for.

@@ -15,23 +15,32 @@ from pydrake.geometry import QueryObject
 from pydrake.systems.framework import LeafSystem
 
 from mmdrake.robot import RATES, RobotModel
+from mmdrake.schemas import Proximity
 
 REPORT_RADIUS = 2.0  # m: clearances beyond this are logged as this bound
+COARSE_PERIOD = 0.1  # s: how often clearance beyond the influence threshold is sampled
 
 
 class RunMonitor(LeafSystem):
     """Logs time, positions, commanded rates, tip, distance to goal and clearance.
 
     Inputs: `position` (nq), `rates` (7), `tip_position` (3), `goal_distance` (1),
-    `query` (QueryObject). It publishes every control period, at the same instants
-    as the integrator's update, so row k holds q_k and the rates commanded from it.
+    `proximity` (the avoid schema's in-range pairs) and `query` (QueryObject). It
+    publishes every control period, at the same instants as the integrator's update,
+    so row k holds q_k and the rates commanded from it.
+
     Clearance is the smallest signed distance between any robot geometry and any
-    obstacle (from SceneGraph, up to REPORT_RADIUS).
+    obstacle. Below the influence threshold it is exact at every step (the avoid
+    schema's own query, reused); above it, nothing acts on the robot and a query up
+    to REPORT_RADIUS samples it every COARSE_PERIOD, so the control step does not
+    pay for a long-range query.
     """
 
     def __init__(self, robot: RobotModel, robot_geometries: dict,
-                 obstacle_names: dict, period: float, stop):
+                 obstacle_names: dict, period: float, stop, influence: float):
         super().__init__()
+        self._influence = influence
+        self._coarse_every = max(1, round(COARSE_PERIOD / period))
         self._robot_ids = set(robot_geometries)
         self._geometry_names = {g: i.name for g, i in robot_geometries.items()}
         self._obstacles = dict(obstacle_names)
@@ -43,6 +52,8 @@ class RunMonitor(LeafSystem):
             "rates": self.DeclareVectorInputPort("rates", len(RATES)),
             "tip_position": self.DeclareVectorInputPort("tip_position", 3),
             "goal_distance": self.DeclareVectorInputPort("goal_distance", 1),
+            "proximity": self.DeclareAbstractInputPort("proximity",
+                                                       AbstractValue.Make(Proximity())),
             "query": self.DeclareAbstractInputPort("query",
                                                    AbstractValue.Make(QueryObject())),
         }
@@ -59,28 +70,40 @@ class RunMonitor(LeafSystem):
         self.status_time: float | None = None
         self._best = np.inf
         self._best_time = 0.0
+        self._step = 0
+        self._coarse = np.inf
 
-    def _clearance(self, context, t: float) -> float:
+    def _clearance(self, context) -> float:
         if not self._obstacles:
             return np.inf
+        prox = self._ports["proximity"].Eval(context)
+        for d, part, obstacle in zip(prox.distance, prox.part, prox.obstacle,
+                                     strict=True):
+            if d < self.part_clearance.get(part, np.inf):
+                self.part_clearance[part] = d
+            if d < self.closest[0]:
+                self.closest = (d, part, obstacle)
+        if len(prox):
+            return min(prox.distance)
+        if self._step % self._coarse_every == 0:
+            self._coarse = self._coarse_clearance(context)
+        return max(self._coarse, self._influence)
+
+    def _coarse_clearance(self, context) -> float:
+        """The robot-obstacle clearance up to REPORT_RADIUS, for out-of-range steps."""
         query = self._ports["query"].Eval(context)
         best = REPORT_RADIUS
         for pair in query.ComputeSignedDistancePairwiseClosestPoints(REPORT_RADIUS):
             a, b = pair.id_A, pair.id_B
-            if a in self._obstacles and b in self._robot_ids:
-                robot_id, obstacle_id = b, a
-            elif b in self._obstacles and a in self._robot_ids:
-                robot_id, obstacle_id = a, b
-            else:
-                continue
-            if pair.distance < best:
-                best = pair.distance
-            part = self._geometry_names[robot_id]
-            if pair.distance < self.part_clearance.get(part, np.inf):
-                self.part_clearance[part] = pair.distance
-            if pair.distance < self.closest[0]:
-                self.closest = (pair.distance, self._geometry_names[robot_id],
-                                self._obstacles[obstacle_id])
+            if ((a in self._obstacles and b in self._robot_ids)
+                    or (b in self._obstacles and a in self._robot_ids)):
+                best = min(best, pair.distance)
+                part = self._geometry_names[b if a in self._obstacles else a]
+                if pair.distance < self.part_clearance.get(part, np.inf):
+                    self.part_clearance[part] = pair.distance
+                if pair.distance < self.closest[0]:
+                    self.closest = (pair.distance, part,
+                                    self._obstacles[a if a in self._obstacles else b])
         return best
 
     def _log(self, context):
@@ -92,7 +115,8 @@ class RunMonitor(LeafSystem):
         self.rows["rates"].append(p["rates"].Eval(context).copy())
         self.rows["tip"].append(p["tip_position"].Eval(context).copy())
         self.rows["goal_distance"].append(distance)
-        self.rows["clearance"].append(self._clearance(context, t))
+        self.rows["clearance"].append(self._clearance(context))
+        self._step += 1
         if self.status is not None:
             return
         if distance <= self._tolerance:

@@ -86,19 +86,21 @@ class MoveRobot(LeafSystem):
         tau = np.zeros(self._robot.nv)
         if len(wrenches) == 0:
             return tau
+        groups: dict[int, list[int]] = {}
+        for k, b in enumerate(wrenches.body.tolist()):
+            groups.setdefault(b, []).append(k)
         kV = JacobianWrtVariable.kV
-        for b in np.unique(wrenches.body):
-            mask = wrenches.body == b
-            frame = self._frames[int(b)]
+        for b, rows in groups.items():
+            frame = self._frames[b]
             Jv = self._plant.CalcJacobianTranslationalVelocity(
-                self._context, kV, frame, wrenches.p_BP[mask].T, self._world,
+                self._context, kV, frame, wrenches.p_BP[rows].T, self._world,
                 self._world)
-            tau += Jv.T @ wrenches.force[mask].reshape(-1)
-            torque = wrenches.torque[mask].sum(axis=0)
+            tau += wrenches.force[rows].reshape(-1) @ Jv
+            torque = wrenches.torque[rows].sum(axis=0)
             if torque.any():
                 Jw = self._plant.CalcJacobianAngularVelocity(
                     self._context, kV, frame, self._world, self._world)
-                tau += Jw.T @ torque
+                tau += torque @ Jw
         return tau
 
     def rate_pseudo_torques(self, q, wrenches: PseudoWrenches) -> np.ndarray:

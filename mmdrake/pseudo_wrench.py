@@ -78,9 +78,10 @@ class PseudoWrenches:
     @staticmethod
     def concatenate(bundles: list[PseudoWrenches]) -> PseudoWrenches:
         """The linear sum of several schemas' outputs (paper 4.2)."""
-        bundles = [b for b in bundles if b is not None]
-        if not bundles:
-            return PseudoWrenches()
+        live = [b for b in bundles if len(b) or b.steer or b.halt]
+        if len(live) <= 1:
+            return live[0] if live else PseudoWrenches()
+        bundles = live
         steer_by_source: dict[str, float] = {}
         for b in bundles:
             for k, v in b.steer_by_source.items():

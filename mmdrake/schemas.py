@@ -73,31 +73,29 @@ class MoveToGoal(LeafSystem):
         self._i_steer = robot.q_index["steer"]
         self._body = np.array([robot.tip_body])
         self._p_BP = robot.p_BTip.reshape(1, 3)
-        self.DeclareVectorInputPort("position", robot.nq)
+        self._position_port = self.DeclareVectorInputPort("position", robot.nq)
         self.DeclareAbstractOutputPort(
             "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc_wrenches)
         self.DeclareVectorOutputPort("goal_distance", BasicVector(1), self._calc_distance)
-        self.DeclareVectorOutputPort("tip_position", BasicVector(3), self._calc_tip)
+        self._tip_port = self.DeclareVectorOutputPort("tip_position", BasicVector(3),
+                                                      self._calc_tip)
 
     @property
     def goal(self) -> np.ndarray:
         return self._goal.copy()
 
-    def _tip(self, context) -> tuple[np.ndarray, np.ndarray]:
-        q = self.get_input_port(0).Eval(context)
-        self._kin.set(q)
-        tip = self._robot.tip_frame.CalcPoseInWorld(self._kin.context).translation()
-        return q, tip
-
     def _calc_tip(self, context, output):
-        output.SetFromVector(self._tip(context)[1])
+        self._kin.set(self._position_port.Eval(context))
+        output.SetFromVector(
+            self._robot.tip_frame.CalcPoseInWorld(self._kin.context).translation())
 
     def _calc_distance(self, context, output):
-        output.SetAtIndex(0, float(np.linalg.norm(self._goal - self._tip(context)[1])))
+        tip = self._tip_port.Eval(context)
+        output.SetAtIndex(0, float(np.linalg.norm(self._goal - tip)))
 
     def _calc_wrenches(self, context, output):
-        q, tip = self._tip(context)
-        error = self._goal - tip
+        q = self._position_port.Eval(context)
+        error = self._goal - self._tip_port.Eval(context)
         distance = float(np.linalg.norm(error))
         if distance <= self._tolerance:
             output.set_value(PseudoWrenches(halt=True))
@@ -151,12 +149,50 @@ class RepulsionProfile:
         return self.gain
 
 
+class Proximity:
+    """Robot-obstacle pairs closer than the influence threshold, from one query.
+
+    Per pair: signed distance (m), the robot geometry's id and part name, the
+    obstacle's id and name, the closest point on the robot in its geometry frame,
+    and the unit normal pointing away from the obstacle (world frame).
+    """
+
+    __slots__ = ("distance", "robot_id", "part", "obstacle_id", "obstacle", "p_GC",
+                 "n_away")
+
+    def __init__(self):
+        self.distance: list[float] = []
+        self.robot_id: list = []
+        self.part: list[str] = []
+        self.obstacle_id: list = []
+        self.obstacle: list[str] = []
+        self.p_GC: list[np.ndarray] = []
+        self.n_away: list[np.ndarray] = []
+
+    def __len__(self) -> int:
+        return len(self.distance)
+
+    def closest(self) -> tuple[float, str, str] | None:
+        """(distance, robot part, obstacle) of the closest pair, or None."""
+        if not self.distance:
+            return None
+        k = int(np.argmin(self.distance))
+        return self.distance[k], self.part[k], self.obstacle[k]
+
+
+def _cross(a, b) -> np.ndarray:
+    """a x b for 3-vectors, without numpy.cross's per-call overhead."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
 class AvoidStaticObstacles(LeafSystem):
     """The avoid-static-obstacle schema for every obstacle at once (paper 4.2).
 
     Input  `query` (QueryObject) and `position` (nq).
-    Output `wrenches`: for each robot-obstacle pair closer than the threshold, from
-           SceneGraph's signed distance:
+    Output `proximity` (Proximity): the robot-obstacle pairs within the threshold,
+           from one signed-distance query with `max_distance` = the threshold.
+    Output `wrenches`: for each of those pairs:
            - joint repulsion: a geometry named `joint_*` is a spherical field about a
              joint; the force pushes the joint straight away from the obstacle, at
              the joint;
@@ -165,8 +201,8 @@ class AvoidStaticObstacles(LeafSystem):
              force and a torque on the limb's joint (the body origin);
            - steering: for pairs with the base, a pseudo-torque turning the wheels
              toward the direction away from the obstacle, weighted by the profile.
-    Output `clearance` (1): the smallest robot-obstacle signed distance seen by the
-           query, or the threshold when nothing is in range.
+    Output `clearance` (1): the smallest robot-obstacle signed distance in range,
+           or the threshold when nothing is in range.
     """
 
     def __init__(self, robot: RobotModel, robot_geometries: dict,
@@ -174,7 +210,6 @@ class AvoidStaticObstacles(LeafSystem):
                  steer_gain: float = 1.0, joint_repulsion: bool = True,
                  limb_repulsion: bool = True):
         super().__init__()
-        self._robot = robot
         self._profile = profile
         self._steer_gain = float(steer_gain)
         self._i_steer = robot.q_index["steer"]
@@ -182,12 +217,15 @@ class AvoidStaticObstacles(LeafSystem):
                  if on}
         self._geoms = {gid: info for gid, info in robot_geometries.items()
                        if info.kind in kinds}
-        self._all_robot = set(robot_geometries)
+        self._parts = {gid: info.name for gid, info in robot_geometries.items()}
         self._obstacles = dict(obstacle_names)
+        self._sources = {gid: f"obstacle:{name}" for gid, name in obstacle_names.items()}
         self._base_body = robot.base_body
         self._query_port = self.DeclareAbstractInputPort(
             "query", AbstractValue.Make(QueryObject()))
         self._position_port = self.DeclareVectorInputPort("position", robot.nq)
+        self._proximity_port = self.DeclareAbstractOutputPort(
+            "proximity", lambda: AbstractValue.Make(Proximity()), self._calc_proximity)
         self.DeclareAbstractOutputPort(
             "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc_wrenches)
         self.DeclareVectorOutputPort("clearance", BasicVector(1), self._calc_clearance)
@@ -196,57 +234,66 @@ class AvoidStaticObstacles(LeafSystem):
     def influence(self) -> float:
         return self._profile.influence
 
-    def _pairs(self, context):
-        """(distance, robot id, obstacle id, p_GC on robot, nhat away) per pair."""
+    def _calc_proximity(self, context, output):
         query = self._query_port.Eval(context)
-        out = []
+        prox = Proximity()
+        obstacles, parts = self._obstacles, self._parts
         for pair in query.ComputeSignedDistancePairwiseClosestPoints(
                 self._profile.influence):
             a, b = pair.id_A, pair.id_B
-            if a in self._obstacles and b in self._all_robot:
-                out.append((pair.distance, b, a, pair.p_BCb, -pair.nhat_BA_W))
-            elif b in self._obstacles and a in self._all_robot:
-                out.append((pair.distance, a, b, pair.p_ACa, pair.nhat_BA_W))
-        return query, out
+            if a in obstacles and b in parts:
+                robot_id, obstacle_id, p_GC, n = b, a, pair.p_BCb, -pair.nhat_BA_W
+            elif b in obstacles and a in parts:
+                robot_id, obstacle_id, p_GC, n = a, b, pair.p_ACa, pair.nhat_BA_W
+            else:
+                continue
+            prox.distance.append(pair.distance)
+            prox.robot_id.append(robot_id)
+            prox.part.append(parts[robot_id])
+            prox.obstacle_id.append(obstacle_id)
+            prox.obstacle.append(obstacles[obstacle_id])
+            prox.p_GC.append(p_GC)
+            prox.n_away.append(n)
+        output.set_value(prox)
 
     def _calc_clearance(self, context, output):
-        _, pairs = self._pairs(context)
-        output.SetAtIndex(0, min((p[0] for p in pairs), default=self._profile.influence))
+        prox = self._proximity_port.Eval(context)
+        output.SetAtIndex(0, min(prox.distance, default=self._profile.influence))
 
     def _calc_wrenches(self, context, output):
-        query, pairs = self._pairs(context)
+        prox = self._proximity_port.Eval(context)
+        if not len(prox):
+            output.set_value(PseudoWrenches())
+            return
+        query = self._query_port.Eval(context)
         steer_angle = self._position_port.Eval(context)[self._i_steer]
         body, p_BP, force, torque, source = [], [], [], [], []
         steer_by_source: dict[str, float] = {}
-        for distance, gid, oid, p_GC, n_away in pairs:
-            info = self._geoms.get(gid)
+        for k, distance in enumerate(prox.distance):
+            info = self._geoms.get(prox.robot_id[k])
             if info is None:
                 continue
             magnitude = self._profile(distance)
             if magnitude == 0.0:
                 continue
-            name = self._obstacles[oid]
+            n_away = prox.n_away[k]
             f = magnitude * n_away
-            X_WG = query.GetPoseInWorld(gid)
+            key = self._sources[prox.obstacle_id[k]]
+            body.append(info.body)
+            force.append(f)
+            source.append(key)
             if info.kind == "joint":
-                body.append(info.body)
                 p_BP.append(info.X_BG.translation())
-                force.append(f)
                 torque.append(np.zeros(3))
             else:
-                lever = X_WG.rotation().multiply(p_GC - info.p_GBo)
-                body.append(info.body)
+                R_WG = query.GetPoseInWorld(prox.robot_id[k]).rotation()
                 p_BP.append(np.zeros(3))
-                force.append(f)
-                torque.append(np.cross(lever, f))
-            source.append(f"obstacle:{name}")
+                torque.append(_cross(R_WG.multiply(prox.p_GC[k] - info.p_GBo), f))
             if info.body == self._base_body and (n_away[0] or n_away[1]):
                 away = math.atan2(n_away[1], n_away[0])
                 s = (self._steer_gain * magnitude / self._profile.gain
                      * wrap_angle(away - steer_angle))
-                key = f"obstacle:{name}"
                 steer_by_source[key] = steer_by_source.get(key, 0.0) + s
         output.set_value(PseudoWrenches(
             body=body, p_BP=p_BP, force=force, torque=torque, source=source,
             steer=sum(steer_by_source.values()), steer_by_source=steer_by_source))
-
