@@ -8,3 +8,5 @@ goal: [4.2, 0.8, 0.5]
 room: {size: [5.0, 5.0]}
 duration: 30.0
 control_period: 0.01
+controller:
+  method: paper  # the paper's method exactly as published

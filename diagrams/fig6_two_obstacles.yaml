@@ -13,3 +13,5 @@ obstacles:
 room: {size: [5.0, 5.0]}
 duration: 30.0
 control_period: 0.01
+controller:
+  method: paper  # the paper's method exactly as published

@@ -10,6 +10,7 @@ room: {size: [5.0, 5.0]}
 duration: 30.0
 control_period: 0.01
 controller:
+  method: paper  # the paper's method exactly as published
   damping:
     # Figure 2's shape: base damping rises 5x from 1.2 m to 0.3 m from the goal,
     # arm damping falls 20x from 1.6 m to 0.4 m.

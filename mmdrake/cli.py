@@ -1,10 +1,24 @@
-"""The command line: `mmdrake run`, `mmdrake symbolic`, `mmdrake bench`."""
+"""The command line: `mmdrake run`, and `symbolic` / `bench` where those modules exist.
+
+`mmdrake run SCENARIO` simulates one scenario file and writes, by default under
+`out/<scenario name>/`: the JSON report, an HTML recording (headless Meshcat, plays
+offline in any browser), the paper-style figures as PNG and the system diagram as
+SVG. Every output is written to a temporary file and renamed only when the whole
+set is ready, so a run that fails or is interrupted leaves no file half-written
+(and the previous run's files untouched).
+"""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import math
+import os
+import shutil
 import sys
+import textwrap
+import time
 from pathlib import Path
 
 from mmdrake.scenario import ScenarioError
@@ -12,44 +26,357 @@ from mmdrake.scenario import ScenarioError
 # Modules that add their own subcommand through `register_cli(subparsers)`.
 _SUBCOMMAND_MODULES = ("mmdrake.symbolic", "mmdrake.bench")
 
+EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+_OUTPUTS = """\
+outputs (in --out, default out/<scenario name>/):
+  report.json       status, time to goal, clearance, path length, peak speeds
+  recording.html    the run in 3D: headless Meshcat recording, one file that plays
+                    offline in any browser (drag to orbit; Open Controls > Animations)
+  top_view.png      top room view: the robot at several poses, its paths (paper fig. 4-7)
+  front_view.png    front room view: the same poses seen from the front wall
+  damping.png       each joint's damping function against distance to goal (fig. 2)
+  time_plots.png    commanded joint rates, distance to goal and clearance over time
+  diagram.svg       the system diagram as built: systems and port connections (fig. 1)
+
+exit status: 0 the run finished and its outputs are written (whatever its status,
+unless --expect-goal); 1 the goal was not reached with --expect-goal, or writing an
+output failed; 2 a usage error or a bad scenario, output path or override;
+130 interrupted."""
+
+
+class UsageError(Exception):
+    """A bad command-line value found after parsing (exit 2, one line)."""
+
+
+# ---------------------------------------------------------------- progress
+
+class Progress:
+    """A one-line progress bar on stderr, only when stderr is a terminal.
+
+    It appears only once a run has taken `delay` seconds, so short runs just print
+    their summary.
+    """
+
+    WIDTH = 30
+
+    def __init__(self, label: str, enabled: bool | None = None, stream=None,
+                 delay: float = 0.3):
+        self.stream = stream or sys.stderr
+        if enabled is None:
+            enabled = _is_tty(self.stream)
+        self.enabled = enabled
+        self.label = label
+        self._shown = False
+        self._start = time.perf_counter()
+        self.delay = delay
+
+    def __call__(self, t: float, duration: float) -> None:
+        if not self.enabled:
+            return
+        if not self._shown and time.perf_counter() - self._start < self.delay:
+            return
+        frac = 0.0 if duration <= 0 else min(1.0, max(0.0, t / duration))
+        filled = int(round(frac * self.WIDTH))
+        bar = "#" * filled + "-" * (self.WIDTH - filled)
+        wall = time.perf_counter() - self._start
+        self.stream.write(f"\r\033[K{self.label} [{bar}] {t:5.1f}/{duration:.1f} s "
+                          f"simulated, {wall:.1f} s")
+        self.stream.flush()
+        self._shown = True
+
+    def note(self, text: str) -> None:
+        """Replaces the bar with a short status (for example 'writing figures')."""
+        if self.enabled and (self._shown
+                             or time.perf_counter() - self._start >= self.delay):
+            self.stream.write(f"\r\033[K{self.label}: {text}")
+            self.stream.flush()
+            self._shown = True
+
+    def clear(self) -> None:
+        if self.enabled and self._shown:
+            self.stream.write("\r\033[K")
+            self.stream.flush()
+            self._shown = False
+
+
+def _is_tty(stream) -> bool:
+    try:
+        return stream.isatty()
+    except (AttributeError, ValueError):
+        return False
+
+
+# ---------------------------------------------------------------- run
+
+def _apply_overrides(scenario, args, source: str):
+    """Applies --goal/--duration/--seed and checks the result like the file itself.
+
+    A value that the scenario check rejects is reported against its option.
+    """
+    from mmdrake.scenario import validate
+
+    given = {}
+    if args.goal is not None:
+        scenario.goal = [float(v) for v in args.goal]
+        given["goal"] = "--goal " + " ".join(f"{v:g}" for v in args.goal)
+    if args.duration is not None:
+        scenario.duration = float(args.duration)
+        given["duration"] = f"--duration {args.duration:g}"
+    if args.seed is not None:
+        scenario.seed = int(args.seed)
+        given["seed"] = f"--seed {args.seed}"
+    if not given:
+        return scenario
+    try:
+        validate(scenario, source)
+    except ScenarioError as e:
+        top = e.field.split(".")[0].split("[")[0]
+        if top == "control_period" and "duration" in given:
+            raise UsageError(f"{given['duration']}: shorter than the control period "
+                             f"({scenario.control_period:g} s)") from None
+        if top in given:
+            raise UsageError(f"{given[top]}: {e.problem}") from None
+        raise
+    return scenario
+
+
+def _check_writable(path: Path, option: str) -> None:
+    """Fails early (before the run) when `path` could not be written."""
+    if path.exists():
+        if path.is_dir():
+            raise UsageError(f"{option} {path}: is a folder, not a file")
+        if not os.access(path, os.W_OK):
+            raise UsageError(f"{option} {path}: not writable")
+        return
+    parent = path.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise UsageError(f"{option} {path}: {parent} is a file, not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise UsageError(f"{option} {path}: cannot write in {parent}")
+
+
+def _output_paths(args, name: str) -> dict[str, Path]:
+    """Where each output goes: {kind: path}; kinds switched off are left out."""
+    from mmdrake.figures import FIGURES
+
+    out = Path(args.out) if args.out else Path("out") / name
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out}: is a file, not a folder")
+    paths: dict[str, Path] = {"report": Path(args.json) if args.json
+                              else out / "report.json"}
+    if not args.no_html:
+        paths["html"] = Path(args.html) if args.html else out / "recording.html"
+    if not args.no_figures:
+        folder = Path(args.figures) if args.figures else out
+        if folder.exists() and not folder.is_dir():
+            raise UsageError(f"--figures {folder}: is a file, not a folder")
+        for fig in FIGURES:
+            paths[fig] = folder / f"{fig}.png"
+    if not args.no_svg:
+        paths["svg"] = Path(args.svg) if args.svg else out / "diagram.svg"
+    option = {"report": "--json", "html": "--html", "svg": "--svg"}
+    for kind, path in paths.items():
+        _check_writable(path, option.get(kind, "--out" if not args.figures
+                                         else "--figures"))
+    return paths
+
+
+def _size(path: Path) -> str:
+    n = path.stat().st_size
+    return f"{n / 1e6:.1f} MB" if n >= 1e6 else f"{max(1, round(n / 1e3))} kB"
+
+
+def _write_outputs(paths: dict[str, Path], result, html: str | None, args,
+                   progress: Progress, warnings: list[str]) -> dict[str, Path]:
+    """Writes every output to a temporary file, then renames them all at once.
+
+    Any failure removes every temporary file: either the whole set is replaced
+    or none of it is.
+    """
+    from mmdrake import figures
+    from mmdrake.outputs import atomic_path
+
+    written: dict[str, Path] = {}
+    with contextlib.ExitStack() as stack:
+        def temp(kind: str) -> Path:
+            return stack.enter_context(atomic_path(paths[kind]))
+
+        import json
+        temp_report = temp("report")
+        temp_report.write_text(json.dumps(result.report, indent=2) + "\n")
+        written["report"] = paths["report"]
+        if "html" in paths and html is not None:
+            temp("html").write_text(html)
+            written["html"] = paths["html"]
+        for name in figures.FIGURES:
+            if name in paths:
+                progress.note(f"drawing {name}")
+                figures.render_png(figures.make_figure(name, result, args.poses),
+                                   temp(name))
+                written[name] = paths[name]
+        if "svg" in paths:
+            if figures.dot_available():
+                temp("svg").write_text(figures.diagram_svg(result.built))
+                written["svg"] = paths["svg"]
+            elif args.svg:
+                raise UsageError(f"--svg {args.svg}: Graphviz 'dot' is not installed "
+                                 f"(Debian package graphviz)")
+            else:
+                warnings.append("diagram.svg skipped: Graphviz 'dot' is not installed "
+                                "(bash scripts/setup-system.sh run, or apt-get install "
+                                "graphviz)")
+    from mmdrake.recording import shareable
+    for path in written.values():
+        shareable(path)
+    return written
+
 
 def _run(args) -> int:
-    from mmdrake.outputs import write_json
-    from mmdrake.run import run_scenario, summary_line
     from mmdrake.scenario import load_scenario
 
+    if args.fps is not None and not (math.isfinite(args.fps) and args.fps > 0):
+        raise UsageError(f"--fps {args.fps:g}: must be a positive number")
+    if args.poses < 1:
+        raise UsageError(f"--poses {args.poses}: must be at least 1")
+    for kind in ("html", "figures", "svg"):
+        if getattr(args, kind) and getattr(args, f"no_{kind}"):
+            raise UsageError(f"--{kind} and --no-{kind} contradict each other")
+    source = str(args.scenario)
     scenario = load_scenario(args.scenario)
-    if args.goal is not None:
-        scenario.goal = list(args.goal)
-    if args.duration is not None:
-        scenario.duration = args.duration
-    if args.seed is not None:
-        scenario.seed = args.seed
-    out = Path(args.out) if args.out else Path("out") / scenario.name
-    result = run_scenario(scenario, source=str(args.scenario))
-    report_path = Path(args.json) if args.json else out / "report.json"
-    write_json(report_path, result.report)
-    print(summary_line(result.report))
-    print(f"report: {report_path}")
-    return 0
+    scenario = _apply_overrides(scenario, args, source)
+    paths = _output_paths(args, scenario.name)
+
+    from mmdrake.diagram import build_diagram
+    from mmdrake.run import simulate, summary_line
+
+    progress = Progress(scenario.name, enabled=False if args.quiet else None)
+    recorder = None
+    meshcat = None
+    if "html" in paths:
+        from mmdrake.recording import DEFAULT_FPS, Recorder, make_meshcat
+        meshcat = make_meshcat()
+    built = build_diagram(scenario, meshcat=meshcat, source=source)
+    if meshcat is not None:
+        recorder = Recorder(built, args.fps or DEFAULT_FPS)
+        recorder.start()
+    try:
+        result = simulate(built, progress=progress)
+        progress.note("writing outputs")
+        html = recorder.finish(result) if recorder is not None else None
+        warnings: list[str] = []
+        written = _write_outputs(paths, result, html, args, progress, warnings)
+    finally:
+        progress.clear()
+    if not args.quiet:
+        print(summary_line(result.report))
+        for w in warnings:
+            print(f"mmdrake: warning: {w}", file=sys.stderr)
+        folders = sorted({str(p.parent) for p in written.values()})
+        where = folders[0] + os.sep if len(folders) == 1 else ", ".join(folders)
+        print(f"outputs in {where}:")
+        for p in written.values():
+            print(f"  {p.name:<16} {_size(p):>8}"
+                  + ("" if len(folders) == 1 else f"  {p}"))
+    if args.expect_goal and result.status != "reached":
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+# ---------------------------------------------------------------- parser
+
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """Keeps the epilogs' layout; wider option column."""
+
+    def __init__(self, prog):
+        super().__init__(prog, max_help_position=30)
+
+
+def _wrap(text: str) -> str:
+    return textwrap.fill(text, width=min(88, shutil.get_terminal_size().columns - 2))
+
+
+def _finite_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return v
+
+
+def add_run_parser(sub) -> argparse.ArgumentParser:
+    run = sub.add_parser(
+        "run", help="run a scenario file; write its report, recording and figures",
+        description=_wrap(
+            "Simulate one scenario file (see diagrams/) until the end effector reaches "
+            "the goal, the robot is stuck, or the duration ends; then write its "
+            "report, an HTML recording, the paper-style figures and the system "
+            "diagram. A progress bar is shown on an interactive terminal; at the end "
+            "a short summary names the status, the time to goal, the minimum "
+            "clearance and where the files are."),
+        epilog=_OUTPUTS + "\n\nexamples:\n"
+               "  mmdrake run diagrams/fig7_distance_damping.yaml\n"
+               "  mmdrake run diagrams/fig5_one_obstacle.yaml --out /tmp/fig5 --no-html\n"
+               "  mmdrake run diagrams/fig4_no_obstacles.yaml --goal 3.5 1.0 0.6 "
+               "--duration 12",
+        formatter_class=_Formatter)
+    run.add_argument("scenario", help="a scenario YAML file (see diagrams/)")
+    where = run.add_argument_group("where outputs go")
+    where.add_argument("-o", "--out", metavar="DIR",
+                       help="output folder (default out/<scenario name>)")
+    where.add_argument("--json", metavar="PATH",
+                       help="the JSON report (default <out>/report.json)")
+    where.add_argument("--html", metavar="PATH",
+                       help="the HTML recording (default <out>/recording.html)")
+    where.add_argument("--figures", metavar="DIR",
+                       help="folder for the PNG figures (default <out>)")
+    where.add_argument("--svg", metavar="PATH",
+                       help="the diagram SVG (default <out>/diagram.svg)")
+    where.add_argument("--no-html", action="store_true",
+                       help="skip the HTML recording (runs without Meshcat)")
+    where.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    where.add_argument("--no-svg", action="store_true", help="skip the diagram SVG")
+    over = run.add_argument_group("overrides (the file is not changed)")
+    over.add_argument("--goal", type=_finite_float, nargs=3, metavar=("X", "Y", "Z"),
+                      help="the goal of the end effector (m, world frame)")
+    over.add_argument("--duration", type=_finite_float, metavar="S",
+                      help="the longest simulated time (s)")
+    over.add_argument("--seed", type=int, metavar="N", help="the scenario's seed")
+    look = run.add_argument_group("recording and figures")
+    look.add_argument("--fps", type=_finite_float, metavar="N",
+                      help="frames per second of the recording (default 30)")
+    look.add_argument("--poses", type=int, default=6, metavar="N",
+                      help="robot poses drawn in the room views (default 6)")
+    misc = run.add_argument_group("other")
+    misc.add_argument("-q", "--quiet", action="store_true",
+                      help="print nothing on success (errors still go to stderr)")
+    misc.add_argument("--expect-goal", action="store_true",
+                      help="exit 1 if the goal is not reached (for scripts and CI)")
+    run.set_defaults(func=_run)
+    return run
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from mmdrake import __version__
+
     parser = argparse.ArgumentParser(
         prog="mmdrake",
-        description="Reactive control for mobile manipulation (Cameron et al. 1993) "
-                    "in Drake.")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    run = sub.add_parser("run", help="run a scenario file",
-                         description="Run a scenario file and write its report.")
-    run.add_argument("scenario", help="a scenario YAML file (see diagrams/)")
-    run.add_argument("--out", help="output folder (default out/<scenario name>)")
-    run.add_argument("--json", help="report path (default <out>/report.json)")
-    run.add_argument("--goal", type=float, nargs=3, metavar=("X", "Y", "Z"),
-                     help="override the goal (m)")
-    run.add_argument("--duration", type=float, help="override the run length (s)")
-    run.add_argument("--seed", type=int, help="override the seed")
-    run.set_defaults(func=_run)
+        description=_wrap(
+            "Reactive control for mobile manipulation (Cameron, MacKenzie, Ward, Arkin "
+            "and Book, 1993) in Drake: motor schemas, pseudo-wrenches, Jacobians and "
+            "artificial damping drive a synchro-drive base with a 5-DOF arm. "
+            "Scenarios are YAML files (see diagrams/)."),
+        epilog="Run 'mmdrake COMMAND --help' for a command's options.\n"
+               "example: mmdrake run diagrams/fig7_distance_damping.yaml",
+        formatter_class=_Formatter)
+    parser.add_argument("--version", action="version", version=f"mmdrake {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True,
+                                title="commands")
+    add_run_parser(sub)
     for name in _SUBCOMMAND_MODULES:
         try:
             module = importlib.import_module(name)
@@ -66,12 +393,16 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except ScenarioError as e:
+    except (ScenarioError, UsageError) as e:
         print(f"mmdrake: error: {e}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
+    except OSError as e:
+        where = f" {e.filename}" if getattr(e, "filename", None) else ""
+        print(f"mmdrake: error: cannot write{where}: {e.strerror or e}", file=sys.stderr)
+        return EXIT_FAILED
     except KeyboardInterrupt:
-        print("mmdrake: interrupted", file=sys.stderr)
-        return 130
+        print("\nmmdrake: interrupted; no output written", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

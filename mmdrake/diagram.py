@@ -28,6 +28,7 @@ from pydrake.geometry import Sphere as DrakeSphere
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import Demultiplexer
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from mmdrake import scenario as sc
@@ -35,8 +36,16 @@ from mmdrake.damping import ArtificialDamping, PiecewiseLinear
 from mmdrake.integrator import SynchroDriveIntegrator
 from mmdrake.monitor import RunMonitor
 from mmdrake.move_robot import MoveRobot
-from mmdrake.robot import RATES, RobotModel, add_robot
-from mmdrake.schemas import AvoidStaticObstacles, MoveToGoal, RepulsionProfile
+from mmdrake.pilot import Pilot, PilotEvent, select_damping
+from mmdrake.robot import RATES, SELF_PAIRS, RobotModel, add_robot
+from mmdrake.schemas import (
+    AvoidJointLimits,
+    AvoidPast,
+    AvoidStaticObstacles,
+    MoveToGoal,
+    Noise,
+    RepulsionProfile,
+)
 
 
 @dataclasses.dataclass
@@ -70,6 +79,8 @@ class MobileManipulatorDiagram:
     damping: ArtificialDamping
     move_robot: MoveRobot
     monitor: RunMonitor
+    controller: sc.ControllerConfig
+    pilot: Pilot | None
     robot_geometries: dict
     obstacle_names: dict
     meshcat: Meshcat | None = None
@@ -108,6 +119,17 @@ def add_room(plant: MultibodyPlant, room: sc.Room):
         DrakeBox(sx, sy, 0.01), "floor", np.array([0.82, 0.80, 0.74, 1.0]))
 
 
+def self_pair_filter(robot_geometries: dict) -> CollisionFilterDeclaration:
+    """Excludes every robot-robot pair except robot.SELF_PAIRS (for self-clearance)."""
+    by_name = {info.name: gid for gid, info in robot_geometries.items()}
+    declaration = CollisionFilterDeclaration().ExcludeWithin(
+        GeometrySet(list(robot_geometries)))
+    for near, far in SELF_PAIRS:
+        declaration.AllowBetween(GeometrySet([by_name[n] for n in near]),
+                                 GeometrySet([by_name[n] for n in far]))
+    return declaration
+
+
 def damping_functions(config: sc.DampingConfig) -> dict[str, PiecewiseLinear]:
     return {name: PiecewiseLinear(getattr(config, name).distances,
                                   getattr(config, name).values) for name in RATES}
@@ -133,7 +155,7 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
     Raises ScenarioError when the start pose is in collision.
     """
     s = scenario
-    cfg = s.controller
+    cfg = sc.effective_controller(s.controller)
     builder = DiagramBuilder()
 
     # The plant is a kinematic model only: it owns the geometry, SceneGraph places it.
@@ -150,13 +172,12 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
     plant.Finalize()
     robot = RobotModel(plant, instance)
 
-    # Geometry ids resolved once; the robot's own pairs filtered out.
+    # Geometry ids resolved once; of the robot's own pairs only SELF_PAIRS are kept.
     inspector = scene_graph.model_inspector()
     robot_geometries = robot.collision_geometries(inspector)
     obstacle_names = {gid: ob.name
                       for gid, ob in zip(obstacle_ids, s.obstacles, strict=True)}
-    scene_graph.collision_filter_manager().Apply(
-        CollisionFilterDeclaration().ExcludeWithin(GeometrySet(list(robot_geometries))))
+    scene_graph.collision_filter_manager().Apply(self_pair_filter(robot_geometries))
 
     # The kinematic integrator holds the positions; SceneGraph poses follow them.
     q0 = robot.positions_from_dict(dataclasses.asdict(s.start))
@@ -182,38 +203,92 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
         profile=RepulsionProfile(a.profile, gain=a.gain, influence=a.influence,
                                  margin=a.margin),
         steer_gain=a.steer_gain, joint_repulsion=a.joint_repulsion,
-        limb_repulsion=a.limb_repulsion))
+        limb_repulsion=a.limb_repulsion,
+        self_profile=RepulsionProfile(
+            "linear", gain=cfg.avoid_self.gain, influence=cfg.avoid_self.influence,
+            margin=cfg.avoid_self.margin) if cfg.avoid_self.enabled else None,
+        circulation=a.circulation, goal=s.goal, period=s.control_period))
     avoid.set_name("avoid_static_obstacle")
     builder.Connect(query, avoid.GetInputPort("query"))
     builder.Connect(position, avoid.GetInputPort("position"))
     schemas = [move_to_goal, avoid]
+
+    # Beyond the paper: joint-limit avoidance; noise and avoid-past (paper 2.3),
+    # always on with a gain, or held for the pilot to switch on.
+    pilot_on = cfg.pilot.enabled
+    if cfg.joint_limits.gain > 0:
+        limits = builder.AddSystem(AvoidJointLimits(
+            robot, gain=cfg.joint_limits.gain, margin=cfg.joint_limits.margin))
+        limits.set_name("avoid_joint_limits")
+        builder.Connect(position, limits.GetInputPort("position"))
+        schemas.append(limits)
+    noise = past = None
+    if cfg.noise.gain > 0 or pilot_on:
+        noise = builder.AddSystem(Noise(
+            robot, gain=cfg.noise.gain, persistence=cfg.noise.persistence, seed=s.seed,
+            steer_gain=cfg.move_to_goal.steer_gain))
+        noise.set_name("noise")
+        builder.Connect(position, noise.GetInputPort("position"))
+        schemas.append(noise)
+    if cfg.avoid_past.gain > 0 or pilot_on:
+        past = builder.AddSystem(AvoidPast(
+            robot, gain=cfg.avoid_past.gain, radius=cfg.avoid_past.radius,
+            period=cfg.avoid_past.period, memory=cfg.avoid_past.memory,
+            steer_gain=cfg.move_to_goal.steer_gain))
+        past.set_name("avoid_past")
+        builder.Connect(position, past.GetInputPort("position"))
+        schemas.append(past)
     bc = BuildContext(s, plant, scene_graph, robot, robot_geometries, obstacle_names)
     for factory in extra_schemas:
         schema = builder.AddSystem(factory(bc))
         _connect_by_name(builder, schema, {"position": position, "query": query})
         schemas.append(schema)
 
+    # The pilot (paper 6) picks the damping for the task and switches the escapes.
+    pilot = None
+    functions = damping_functions(cfg.damping)
+    if pilot_on:
+        pilot = builder.AddSystem(Pilot(cfg.pilot, progress=s.stop.stuck_progress))
+        pilot.set_name("pilot")
+        builder.Connect(move_to_goal.GetOutputPort("goal_distance"),
+                        pilot.GetInputPort("goal_distance"))
+        split = builder.AddSystem(Demultiplexer(2))
+        split.set_name("escape_gains")
+        builder.Connect(pilot.GetOutputPort("escape"), split.get_input_port())
+        builder.Connect(split.get_output_port(0), noise.GetInputPort("extra_gain"))
+        builder.Connect(split.get_output_port(1), past.GetInputPort("extra_gain"))
+        if cfg.pilot.choose_damping:
+            chosen, reason = select_damping(s)
+            functions = chosen or functions
+            pilot.initial_events.append(PilotEvent(0.0, "damping", reason))
+            pilot.reset()
+
     # Artificial damping, a function of the end effector's distance to the goal.
-    damping = builder.AddSystem(ArtificialDamping(damping_functions(cfg.damping)))
+    damping = builder.AddSystem(ArtificialDamping(functions))
     damping.set_name("artificial_damping")
     builder.Connect(move_to_goal.GetOutputPort("goal_distance"),
                     damping.GetInputPort("goal_distance"))
 
     # MoveRobot sums the schemas' pseudo-wrenches into commanded rates.
-    move_robot = builder.AddSystem(MoveRobot(robot, len(schemas),
-                                             speed_limits=cfg.speed_limits))
+    move_robot = builder.AddSystem(MoveRobot(
+        robot, len(schemas), speed_limits=cfg.speed_limits, steering=cfg.steering,
+        force_steer_gain=cfg.force_steer_gain, damper_rate=cfg.velocity_damper,
+        slide_range=a.influence if cfg.slide else 0.0, robot_geometries=robot_geometries))
     move_robot.set_name("move_robot")
     builder.Connect(position, move_robot.GetInputPort("position"))
     builder.Connect(damping.GetOutputPort("damping"), move_robot.GetInputPort("damping"))
     for i, schema in enumerate(schemas):
         builder.Connect(schema.GetOutputPort("wrenches"),
                         move_robot.GetInputPort(f"wrenches_{i}"))
+    if cfg.velocity_damper > 0 or cfg.slide:
+        builder.Connect(avoid.GetOutputPort("proximity"),
+                        move_robot.GetInputPort("proximity"))
     builder.Connect(move_robot.GetOutputPort("rates"), integrator.GetInputPort("rates"))
 
     # The run monitor logs every control step and decides when the run ends.
     monitor = builder.AddSystem(RunMonitor(
         robot, robot_geometries, obstacle_names, s.control_period, s.stop,
-        influence=a.influence))
+        influence=a.influence, pilot=pilot_on))
     monitor.set_name("run_monitor")
     builder.Connect(position, monitor.GetInputPort("position"))
     builder.Connect(move_robot.GetOutputPort("rates"), monitor.GetInputPort("rates"))
@@ -223,6 +298,8 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
                     monitor.GetInputPort("goal_distance"))
     builder.Connect(avoid.GetOutputPort("proximity"), monitor.GetInputPort("proximity"))
     builder.Connect(query, monitor.GetInputPort("query"))
+    if pilot is not None:
+        builder.Connect(pilot.GetOutputPort("failed"), monitor.GetInputPort("pilot_failed"))
 
     # Meshcat, headless, when asked for.
     visualizer = None
@@ -236,7 +313,8 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
     built = MobileManipulatorDiagram(
         diagram=diagram, scenario=s, plant=plant, scene_graph=scene_graph, robot=robot,
         integrator=integrator, move_to_goal=move_to_goal, avoid=avoid, schemas=schemas,
-        damping=damping, move_robot=move_robot, monitor=monitor,
+        damping=damping, move_robot=move_robot, monitor=monitor, controller=cfg,
+        pilot=pilot,
         robot_geometries=robot_geometries, obstacle_names=obstacle_names,
         meshcat=meshcat, visualizer=visualizer)
     check_start_free(built, source)

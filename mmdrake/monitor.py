@@ -34,11 +34,18 @@ class RunMonitor(LeafSystem):
     schema's own query, reused); above it, nothing acts on the robot and a query up
     to REPORT_RADIUS samples it every COARSE_PERIOD, so the control step does not
     pay for a long-range query.
+
+    Status `stuck` is decided here from the progress window, or, when a pilot runs,
+    by the pilot (its `failed` input): the pilot escapes before it gives up.
+    Self-clearance is the smallest distance between the robot's own non-adjacent
+    shapes (robot.SELF_PAIRS), exact below REPORT_RADIUS at the sampled steps.
     """
 
     def __init__(self, robot: RobotModel, robot_geometries: dict,
-                 obstacle_names: dict, period: float, stop, influence: float):
+                 obstacle_names: dict, period: float, stop, influence: float,
+                 pilot: bool = False):
         super().__init__()
+        self._pilot = pilot
         self._influence = influence
         self._coarse_every = max(1, round(COARSE_PERIOD / period))
         self._robot_ids = set(robot_geometries)
@@ -57,15 +64,19 @@ class RunMonitor(LeafSystem):
             "query": self.DeclareAbstractInputPort("query",
                                                    AbstractValue.Make(QueryObject())),
         }
+        if pilot:
+            self._ports["pilot_failed"] = self.DeclareVectorInputPort("pilot_failed", 1)
         self.DeclarePeriodicPublishEvent(period, 0.0, self._log)
         self.reset()
 
     def reset(self):
         """Forgets the log (call before simulating the diagram again)."""
         self.rows: dict[str, list] = {k: [] for k in (
-            "t", "q", "rates", "tip", "goal_distance", "clearance")}
+            "t", "q", "rates", "tip", "goal_distance", "clearance", "self_clearance")}
         self.closest: tuple[float, str, str] = (np.inf, "", "")
         self.part_clearance: dict[str, float] = {}
+        self.self_closest: tuple[float, str, str] = (np.inf, "", "")
+        self.failure: str | None = None
         self.status: str | None = None
         self.status_time: float | None = None
         self._best = np.inf
@@ -73,10 +84,19 @@ class RunMonitor(LeafSystem):
         self._step = 0
         self._coarse = np.inf
 
+    def _self_clearance(self, prox) -> float:
+        best = np.inf
+        for d, (a, b) in zip(prox.self_distance, prox.self_parts, strict=True):
+            best = min(best, d)
+            if d < self.self_closest[0]:
+                self.self_closest = (d, a, b)
+        return best
+
     def _clearance(self, context) -> float:
+        prox = self._ports["proximity"].Eval(context)
+        self.rows["self_clearance"].append(self._self_clearance(prox))
         if not self._obstacles:
             return np.inf
-        prox = self._ports["proximity"].Eval(context)
         for d, part, obstacle in zip(prox.distance, prox.part, prox.obstacle,
                                      strict=True):
             if d < self.part_clearance.get(part, np.inf):
@@ -121,10 +141,16 @@ class RunMonitor(LeafSystem):
             return
         if distance <= self._tolerance:
             self.status, self.status_time = "reached", t
+        elif self._pilot:
+            if p["pilot_failed"].Eval(context)[0]:
+                self.status, self.status_time = "stuck", t
+                self.failure = "the pilot gave up: no progress with the escapes on"
         elif distance < self._best - self._stuck_progress:
             self._best, self._best_time = distance, t
         elif t - self._best_time >= self._stuck_time:
             self.status, self.status_time = "stuck", t
+            self.failure = (f"no progress of {self._stuck_progress} m in "
+                            f"{self._stuck_time} s")
 
     def trajectory(self) -> dict[str, np.ndarray]:
         """The log as arrays: t (n), q (n x nq), rates (n x 7), tip (n x 3), ..."""

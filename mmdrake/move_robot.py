@@ -19,6 +19,7 @@ from mmdrake.pseudo_wrench import PseudoWrenches
 from mmdrake.robot import RATES, RobotModel
 
 SPEED_LIMIT_MODES = ("scale", "clip")
+STEERING_MODES = ("paper", "force")
 
 
 class MoveRobot(LeafSystem):
@@ -36,14 +37,49 @@ class MoveRobot(LeafSystem):
     matters; clipping joints one by one would turn the motion toward the joints
     that are not saturated). Steering moves no point of the robot, so it is clipped
     on its own. "clip" clips every rate separately.
+
+    Steering ("paper", as published in 4.1): the schemas' steering pseudo-torques,
+    each proportional to an angle error, summed. They can cancel with the wheels
+    across the base's pseudo-force, where the drive gets nothing: a dead stop.
+    "force" (beyond the paper): the wheels turn toward the line of the summed base
+    pseudo-force (its direction or the opposite, whichever is nearer: a synchro-drive
+    drives both ways), k * angle error, so steering settles only where the drive
+    gets the whole force. The schemas' steering torques are then not used.
+
+    Velocity damper (beyond the paper; off when `damper_rate` is 0): with the avoid
+    schema's `proximity` connected, the drive and arm rates are scaled down, by one
+    factor, so that no robot point in range approaches an obstacle, or another part
+    of the robot, faster than damper_rate * (d - damper_margin) (Faverjon and
+    Tournassoud 1987). Pseudo-forces shape the motion; this bounds it, so the sum of
+    schemas cannot carry the robot into contact (for example the synchro-drive's
+    wheels, still turning, driving the base along a line that meets an obstacle).
+
+    Sliding (beyond the paper; off when `slide_range` is 0): the base's share of the
+    pseudo-force loses its component into obstacles within `slide_range`, so the
+    wheels steer along the obstacle rather than into it and the damper does not
+    stall the base against it.
     """
 
     def __init__(self, robot: RobotModel, num_schemas: int, *,
-                 speed_limits: str = "scale"):
+                 speed_limits: str = "scale", steering: str = "paper",
+                 force_steer_gain: float = 2.0, damper_rate: float = 0.0,
+                 damper_margin: float = 0.01, slide_range: float = 0.0,
+                 robot_geometries: dict | None = None):
         super().__init__()
+        if (damper_rate > 0 or slide_range > 0) and robot_geometries is None:
+            raise ValueError("the velocity damper and sliding need the robot's geometries")
+        self._slide_range = float(slide_range)
+        self._damper_rate = float(damper_rate)
+        self._damper_margin = float(damper_margin)
+        self._geometries = robot_geometries or {}
         if speed_limits not in SPEED_LIMIT_MODES:
             raise ValueError(f"speed_limits must be one of {SPEED_LIMIT_MODES}, "
                              f"got {speed_limits!r}")
+        if steering not in STEERING_MODES:
+            raise ValueError(f"steering must be one of {STEERING_MODES}, "
+                             f"got {steering!r}")
+        self._steer_by_force = steering == "force"
+        self._force_steer_gain = float(force_steer_gain)
         self._robot = robot
         self._plant = robot.plant
         self._context = robot.plant.CreateDefaultContext()
@@ -64,6 +100,12 @@ class MoveRobot(LeafSystem):
             self.DeclareAbstractInputPort(f"wrenches_{i}",
                                           AbstractValue.Make(PseudoWrenches()))
             for i in range(num_schemas)]
+        self._base_body = robot.base_body
+        self._proximity_port = None
+        if self._damper_rate > 0 or self._slide_range > 0:
+            from mmdrake.schemas import Proximity
+            self._proximity_port = self.DeclareAbstractInputPort(
+                "proximity", AbstractValue.Make(Proximity()))
         self.DeclareVectorOutputPort("rates", BasicVector(len(RATES)), self._calc_rates)
         self.DeclareVectorOutputPort("pseudo_torques", BasicVector(len(RATES)),
                                      self._calc_pseudo_torques)
@@ -103,12 +145,40 @@ class MoveRobot(LeafSystem):
                 tau += torque @ Jw
         return tau
 
-    def rate_pseudo_torques(self, q, wrenches: PseudoWrenches) -> np.ndarray:
+    def _slide(self, fx: float, fy: float, prox) -> tuple[float, float]:
+        """The base force without its component into obstacles the base is near,
+        removed in proportion to nearness (full at the margin, none at the edge of
+        the influence threshold): the base slides along an obstacle."""
+        for i, d in enumerate(prox.distance):
+            if self._geometries[prox.robot_id[i]].body != self._base_body:
+                continue
+            n = prox.n_away[i]
+            norm = math.hypot(n[0], n[1])
+            if norm < 1e-9:
+                continue
+            nx, ny = n[0] / norm, n[1] / norm
+            into = fx * nx + fy * ny
+            if into < 0:
+                w = min(1.0, max(0.0, (self._slide_range - d)
+                                 / (self._slide_range - self._damper_margin)))
+                fx, fy = fx - w * into * nx, fy - w * into * ny
+        return fx, fy
+
+    def rate_pseudo_torques(self, q, wrenches: PseudoWrenches, prox=None) -> np.ndarray:
         """Pseudo-torques on the 7 commanded rates: steer, drive, five arm joints."""
         tau = self.generalized_pseudo_forces(q, wrenches)
         s = q[self._q_steer]
-        drive = tau[self._v_x] * math.cos(s) + tau[self._v_y] * math.sin(s)
-        steer = tau[self._v_steer] + wrenches.steer
+        fx, fy = tau[self._v_x], tau[self._v_y]
+        if prox is not None and self._slide_range > 0 and len(prox):
+            fx, fy = self._slide(fx, fy, prox)
+        drive = fx * math.cos(s) + fy * math.sin(s)
+        if self._steer_by_force:
+            error = 0.0
+            if fx or fy:
+                error = (math.atan2(fy, fx) - s + math.pi / 2) % math.pi - math.pi / 2
+            steer = tau[self._v_steer] + self._force_steer_gain * error
+        else:
+            steer = tau[self._v_steer] + wrenches.steer
         return np.concatenate(([steer, drive], tau[self._v_arm]))
 
     def limit(self, rates: np.ndarray) -> np.ndarray:
@@ -136,5 +206,50 @@ class MoveRobot(LeafSystem):
             return
         q = self._position_port.Eval(context)
         damping = self._damping_port.Eval(context)
-        rates = self.rate_pseudo_torques(q, wrenches) / damping
-        output.SetFromVector(self.limit(rates))
+        prox = None if self._proximity_port is None else self._proximity_port.Eval(context)
+        rates = self.limit(self.rate_pseudo_torques(q, wrenches, prox) / damping)
+        if prox is not None and self._damper_rate > 0:
+            rates[1:] *= self.damper_scale(q, rates, prox)
+        output.SetFromVector(rates)
+
+    def generalized_velocities(self, q, rates) -> np.ndarray:
+        """The plant's velocities for commanded rates (synchro-drive: v along steer)."""
+        v = np.zeros(self._robot.nv)
+        s = q[self._q_steer]
+        v[self._v_x] = rates[1] * math.cos(s)
+        v[self._v_y] = rates[1] * math.sin(s)
+        v[self._v_steer] = rates[0]
+        v[self._v_arm] = rates[2:]
+        return v
+
+    def _point_velocity(self, gid, p_GC, v) -> np.ndarray:
+        info = self._geometries[gid]
+        p_BC = info.X_BG.multiply(p_GC)
+        J = self._plant.CalcJacobianTranslationalVelocity(
+            self._context, JacobianWrtVariable.kV, self._frames[info.body], p_BC,
+            self._world, self._world)
+        return J @ v
+
+    def damper_scale(self, q, rates, prox) -> float:
+        """The largest k in [0, 1] with d_dot(k * rates) >= -rate * (d - margin) for
+        every pair in `prox`, d_dot the rate of change of its signed distance."""
+        if not len(prox) and not prox.self_distance:
+            return 1.0
+        self._set_positions(q)
+        v = self.generalized_velocities(q, rates)
+        k = 1.0
+        for i, d in enumerate(prox.distance):
+            closing = -(prox.n_away[i] @ self._point_velocity(prox.robot_id[i],
+                                                               prox.p_GC[i], v))
+            if closing > 0:
+                allowed = max(0.0, self._damper_rate * (d - self._damper_margin))
+                k = min(k, allowed / closing)
+        for i, d in enumerate(prox.self_distance):
+            a, b = prox.self_ids[i]
+            p_A, p_B = prox.self_points[i]
+            closing = -(prox.self_normal[i] @ (self._point_velocity(a, p_A, v)
+                                               - self._point_velocity(b, p_B, v)))
+            if closing > 0:
+                allowed = max(0.0, self._damper_rate * (d - self._damper_margin))
+                k = min(k, allowed / closing)
+        return k

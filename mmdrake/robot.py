@@ -35,6 +35,16 @@ L4, L5, L6 = 0.254, 0.254, 0.152  # upper arm, forearm, wrist-tilt axis to tip (
 REACH = L4 + L5 + L6              # 0.66 m, the paper's 26 in
 TIP_FRAME = "gripper_tip"
 
+# The robot's own pairs of collision shapes that can come together: the arm's far
+# links against the base and turret, and the gripper folding onto the upper arm.
+# Adjacent links, and shapes whose distance no joint can change, are left out.
+SELF_PAIRS = (
+    (("limb_forearm", "limb_gripper", "joint_wrist", "joint_elbow"),
+     ("limb_base", "limb_turret")),
+    (("limb_upper_arm",), ("limb_base",)),
+    (("limb_gripper", "joint_wrist"), ("limb_upper_arm", "joint_shoulder")),
+)
+
 
 def models_dir() -> Path:
     """The folder holding `package.xml` and the model files."""

@@ -35,6 +35,8 @@ def simulate(built: MobileManipulatorDiagram, *,
     s = built.scenario
     monitor = built.monitor
     monitor.reset()
+    if built.pilot is not None:
+        built.pilot.reset()
     simulator = Simulator(built.diagram)
 
     def check(root_context):
@@ -89,6 +91,7 @@ def make_report(built: MobileManipulatorDiagram, status: str, traj: dict,
     peak = {n: float(realized[n].max(initial=0.0)) for n in RATES}
     limits = dict(zip(RATES, robot.rate_limits.tolist(), strict=True))
     min_clearance, part, obstacle = built.monitor.closest
+    self_clearance, self_a, self_b = built.monitor.self_closest
     sim_time = float(t[-1]) if len(t) else 0.0
     return {
         "scenario": s.name,
@@ -99,6 +102,13 @@ def make_report(built: MobileManipulatorDiagram, status: str, traj: dict,
         "final_error": float(traj["goal_distance"][-1]) if len(t) else None,
         "min_clearance": _finite_or_none(min_clearance),
         "min_clearance_between": [part, obstacle] if obstacle else None,
+        "min_self_clearance": _finite_or_none(self_clearance),
+        "min_self_clearance_between": [self_a, self_b] if self_a else None,
+        "failure": built.monitor.failure if status == "stuck" else (
+            "time limit reached" if status == "timeout" else None),
+        "method": built.controller.method,
+        "pilot_events": [dataclasses.asdict(e) for e in built.pilot.events]
+        if built.pilot is not None else [],
         "min_clearance_by_part": {k: float(v) for k, v in sorted(
             built.monitor.part_clearance.items())},
         "base_path_length": path,

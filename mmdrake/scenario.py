@@ -9,6 +9,7 @@ the joint limits).
 """
 
 
+import copy
 import dataclasses
 import difflib
 import math
@@ -94,7 +95,11 @@ class MoveToGoalConfig:
 
 @dataclasses.dataclass
 class AvoidObstaclesConfig:
-    """The avoid-static-obstacle schema (paper 4.2); see schemas.RepulsionProfile."""
+    """The avoid-static-obstacle schema (paper 4.2); see schemas.RepulsionProfile.
+
+    `circulation` (beyond the paper): the tangential field's gain, relative to the
+    base's summed repulsion; 0 switches it off.
+    """
 
     gain: float = 3.0
     influence: float = 0.3
@@ -103,6 +108,56 @@ class AvoidObstaclesConfig:
     steer_gain: float = 1.0
     joint_repulsion: bool = True
     limb_repulsion: bool = True
+    circulation: float = 1.0
+
+
+@dataclasses.dataclass
+class AvoidSelfConfig:
+    """Self-avoidance (beyond the paper): the robot's own non-adjacent pairs repel."""
+
+    enabled: bool = True
+    gain: float = 3.0
+    influence: float = 0.03
+    margin: float = 0.003
+
+
+@dataclasses.dataclass
+class NoiseConfig:
+    """The noise schema (paper 2.3): gain 0 switches it off (the pilot may turn it on)."""
+
+    gain: float = 0.0
+    persistence: float = 1.0
+
+
+@dataclasses.dataclass
+class AvoidPastConfig:
+    """The avoid-past schema (paper 2.3): gain 0 switches it off."""
+
+    gain: float = 0.0
+    radius: float = 0.6
+    period: float = 0.5
+    memory: int = 40
+
+
+@dataclasses.dataclass
+class JointLimitsConfig:
+    """Joint-limit avoidance (beyond the paper): gain 0 switches it off."""
+
+    gain: float = 0.5
+    margin: float = 0.35
+
+
+@dataclasses.dataclass
+class PilotConfig:
+    """The pilot (paper section 6, future work): watches progress, reconfigures the
+    schemas when it stops, and ends a hopeless run. See pilot.Pilot."""
+
+    enabled: bool = True
+    choose_damping: bool = True
+    patience: float = 1.5
+    escape_noise: float = 1.0
+    escape_avoid_past: float = 1.0
+    give_up_after: float = 20.0
 
 
 @dataclasses.dataclass
@@ -132,12 +187,51 @@ class DampingConfig:
 
 @dataclasses.dataclass
 class ControllerConfig:
-    """The schemas and MoveRobot."""
+    """The schemas and MoveRobot.
 
+    `method: paper` runs the paper's method exactly as published: move-to-goal and
+    avoid-static-obstacle only, steering by summed angle errors, no self-avoidance,
+    circulation, noise, avoid-past, joint-limit avoidance or pilot, whatever those
+    fields say. `method: default` uses every field as given.
+    """
+
+    method: str = "default"
     move_to_goal: MoveToGoalConfig = field(default_factory=MoveToGoalConfig)
     avoid_obstacles: AvoidObstaclesConfig = field(default_factory=AvoidObstaclesConfig)
+    avoid_self: AvoidSelfConfig = field(default_factory=AvoidSelfConfig)
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    avoid_past: AvoidPastConfig = field(default_factory=AvoidPastConfig)
+    joint_limits: JointLimitsConfig = field(default_factory=JointLimitsConfig)
+    pilot: PilotConfig = field(default_factory=PilotConfig)
     damping: DampingConfig = field(default_factory=DampingConfig)
     speed_limits: str = "scale"
+    steering: str = "force"
+    force_steer_gain: float = 2.0
+    velocity_damper: float = 3.0
+    slide: bool = True
+
+
+METHODS = ("default", "paper")
+
+
+def as_published(c: ControllerConfig) -> ControllerConfig:
+    """The controller with everything beyond the paper switched off (method paper)."""
+    c = copy.deepcopy(c)
+    c.steering = "paper"
+    c.avoid_self.enabled = False
+    c.avoid_obstacles.circulation = 0.0
+    c.noise.gain = 0.0
+    c.avoid_past.gain = 0.0
+    c.joint_limits.gain = 0.0
+    c.pilot.enabled = False
+    c.velocity_damper = 0.0
+    c.slide = False
+    return c
+
+
+def effective_controller(c: ControllerConfig) -> ControllerConfig:
+    """The controller a run uses: as given, or as published for `method: paper`."""
+    return as_published(c) if c.method == "paper" else c
 
 
 @dataclasses.dataclass
@@ -354,7 +448,7 @@ def point_in_obstacle(p, obstacle: Obstacle, margin: float = 0.0) -> bool:
 def validate(s: Scenario, source: str = "<scenario>") -> None:
     """Checks the values for sense; raises ScenarioError naming the field."""
     from mmdrake.damping import PiecewiseLinear
-    from mmdrake.move_robot import SPEED_LIMIT_MODES
+    from mmdrake.move_robot import SPEED_LIMIT_MODES, STEERING_MODES
     from mmdrake.robot import make_robot_plant
     from mmdrake.schemas import RepulsionProfile
 
@@ -432,6 +526,36 @@ def validate(s: Scenario, source: str = "<scenario>") -> None:
              "controller.avoid_obstacles.profile",
              f"unknown profile '{a.profile}'; use one of "
              f"{', '.join(RepulsionProfile.KINDS)}")
+    _require(c.method in METHODS, source, "controller.method",
+             f"unknown method '{c.method}'; use one of {', '.join(METHODS)}")
+    _require(c.steering in STEERING_MODES, source, "controller.steering",
+             f"unknown mode '{c.steering}'; use one of {', '.join(STEERING_MODES)}")
+    for path, value, positive in (
+            ("force_steer_gain", c.force_steer_gain, False),
+            ("velocity_damper", c.velocity_damper, False),
+            ("avoid_obstacles.circulation", a.circulation, False),
+            ("avoid_self.gain", c.avoid_self.gain, False),
+            ("avoid_self.influence", c.avoid_self.influence, True),
+            ("noise.gain", c.noise.gain, False),
+            ("noise.persistence", c.noise.persistence, True),
+            ("avoid_past.gain", c.avoid_past.gain, False),
+            ("avoid_past.radius", c.avoid_past.radius, True),
+            ("avoid_past.period", c.avoid_past.period, True),
+            ("joint_limits.gain", c.joint_limits.gain, False),
+            ("joint_limits.margin", c.joint_limits.margin, True),
+            ("pilot.patience", c.pilot.patience, True),
+            ("pilot.escape_noise", c.pilot.escape_noise, False),
+            ("pilot.escape_avoid_past", c.pilot.escape_avoid_past, False),
+            ("pilot.give_up_after", c.pilot.give_up_after, True)):
+        ok = value > 0 if positive else value >= 0
+        _require(ok, source, f"controller.{path}", f"must be "
+                 f"{'positive' if positive else 'zero or more'}, got {value}")
+    _require(0 <= c.avoid_self.margin < c.avoid_self.influence, source,
+             "controller.avoid_self.margin",
+             f"must be in [0, influence = {c.avoid_self.influence}), got "
+             f"{c.avoid_self.margin}")
+    _require(c.avoid_past.memory >= 1, source, "controller.avoid_past.memory",
+             f"must be at least 1, got {c.avoid_past.memory}")
     _require(c.speed_limits in SPEED_LIMIT_MODES, source, "controller.speed_limits",
              f"unknown mode '{c.speed_limits}'; use one of {', '.join(SPEED_LIMIT_MODES)}")
     for f in dataclasses.fields(DampingConfig):

@@ -26,7 +26,7 @@ from pydrake.geometry import QueryObject
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from mmdrake.pseudo_wrench import PseudoWrenches
-from mmdrake.robot import RobotModel
+from mmdrake.robot import ARM_JOINTS, RobotModel
 
 
 def wrap_angle(a: float) -> float:
@@ -150,15 +150,19 @@ class RepulsionProfile:
 
 
 class Proximity:
-    """Robot-obstacle pairs closer than the influence threshold, from one query.
+    """Robot-obstacle and robot-self pairs within range, from one signed-distance query.
 
-    Per pair: signed distance (m), the robot geometry's id and part name, the
-    obstacle's id and name, the closest point on the robot in its geometry frame,
-    and the unit normal pointing away from the obstacle (world frame).
+    Obstacle pairs, per pair: signed distance (m), the robot geometry's id and part
+    name, the obstacle's id and name, the closest point on the robot in its geometry
+    frame, and the unit normal pointing away from the obstacle (world frame).
+    Self pairs (the robot's own non-adjacent pairs the model allows, see
+    robot.SELF_PAIRS): distance, both ids and names, both closest points, and the
+    normal pointing from B to A.
     """
 
     __slots__ = ("distance", "robot_id", "part", "obstacle_id", "obstacle", "p_GC",
-                 "n_away")
+                 "n_away", "self_distance", "self_ids", "self_parts", "self_points",
+                 "self_normal")
 
     def __init__(self):
         self.distance: list[float] = []
@@ -168,12 +172,17 @@ class Proximity:
         self.obstacle: list[str] = []
         self.p_GC: list[np.ndarray] = []
         self.n_away: list[np.ndarray] = []
+        self.self_distance: list[float] = []
+        self.self_ids: list[tuple] = []
+        self.self_parts: list[tuple[str, str]] = []
+        self.self_points: list[tuple[np.ndarray, np.ndarray]] = []
+        self.self_normal: list[np.ndarray] = []
 
     def __len__(self) -> int:
         return len(self.distance)
 
     def closest(self) -> tuple[float, str, str] | None:
-        """(distance, robot part, obstacle) of the closest pair, or None."""
+        """(distance, robot part, obstacle) of the closest obstacle pair, or None."""
         if not self.distance:
             return None
         k = int(np.argmin(self.distance))
@@ -190,9 +199,9 @@ class AvoidStaticObstacles(LeafSystem):
     """The avoid-static-obstacle schema for every obstacle at once (paper 4.2).
 
     Input  `query` (QueryObject) and `position` (nq).
-    Output `proximity` (Proximity): the robot-obstacle pairs within the threshold,
-           from one signed-distance query with `max_distance` = the threshold.
-    Output `wrenches`: for each of those pairs:
+    Output `proximity` (Proximity): the pairs in range, from one signed-distance
+           query with `max_distance` = the largest threshold in use.
+    Output `wrenches`: for each robot-obstacle pair closer than the threshold:
            - joint repulsion: a geometry named `joint_*` is a spherical field about a
              joint; the force pushes the joint straight away from the obstacle, at
              the joint;
@@ -201,6 +210,16 @@ class AvoidStaticObstacles(LeafSystem):
              force and a torque on the limb's joint (the body origin);
            - steering: for pairs with the base, a pseudo-torque turning the wheels
              toward the direction away from the obstacle, weighted by the profile.
+           Beyond the paper, when switched on:
+           - self-avoidance (`self_profile`): the robot's own non-adjacent pairs
+             repel each other, equal and opposite pseudo-forces at their closest
+             points (internal forces: they cancel on the base joints);
+           - circulation (`circulation` > 0): a force on the base along z x R, R the
+             summed horizontal repulsion on the robot (which J^T carries to the
+             base joints), so the base goes around rather than stops.
+             Its sense is chosen once, toward the goal's side, when obstacles come
+             into range and kept until none is: one sense for all obstacles in
+             range, so neighbours cannot cancel each other.
     Output `clearance` (1): the smallest robot-obstacle signed distance in range,
            or the threshold when nothing is in range.
     """
@@ -208,19 +227,27 @@ class AvoidStaticObstacles(LeafSystem):
     def __init__(self, robot: RobotModel, robot_geometries: dict,
                  obstacle_names: dict, *, profile: RepulsionProfile,
                  steer_gain: float = 1.0, joint_repulsion: bool = True,
-                 limb_repulsion: bool = True):
+                 limb_repulsion: bool = True, self_profile: RepulsionProfile | None = None,
+                 circulation: float = 0.0, goal=None, period: float = 0.01):
         super().__init__()
         self._profile = profile
+        self._self_profile = self_profile
         self._steer_gain = float(steer_gain)
         self._i_steer = robot.q_index["steer"]
+        self._i_xy = [robot.q_index["base_x"], robot.q_index["base_y"]]
         kinds = {k for k, on in (("joint", joint_repulsion), ("limb", limb_repulsion))
                  if on}
+        self._infos = dict(robot_geometries)
         self._geoms = {gid: info for gid, info in robot_geometries.items()
                        if info.kind in kinds}
         self._parts = {gid: info.name for gid, info in robot_geometries.items()}
         self._obstacles = dict(obstacle_names)
         self._sources = {gid: f"obstacle:{name}" for gid, name in obstacle_names.items()}
         self._base_body = robot.base_body
+        self._max_distance = max(profile.influence,
+                                 self_profile.influence if self_profile else 0.0)
+        self._circulation = float(circulation)
+        self._goal = None if goal is None else np.asarray(goal, dtype=float)
         self._query_port = self.DeclareAbstractInputPort(
             "query", AbstractValue.Make(QueryObject()))
         self._position_port = self.DeclareVectorInputPort("position", robot.nq)
@@ -229,6 +256,12 @@ class AvoidStaticObstacles(LeafSystem):
         self.DeclareAbstractOutputPort(
             "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc_wrenches)
         self.DeclareVectorOutputPort("clearance", BasicVector(1), self._calc_clearance)
+        self._sense = None
+        if self._circulation > 0.0:
+            if self._goal is None:
+                raise ValueError("circulation needs the goal")
+            self._sense = self.DeclareDiscreteState(1)
+            self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update_sense)
 
     @property
     def influence(self) -> float:
@@ -238,14 +271,22 @@ class AvoidStaticObstacles(LeafSystem):
         query = self._query_port.Eval(context)
         prox = Proximity()
         obstacles, parts = self._obstacles, self._parts
-        for pair in query.ComputeSignedDistancePairwiseClosestPoints(
-                self._profile.influence):
+        for pair in query.ComputeSignedDistancePairwiseClosestPoints(self._max_distance):
             a, b = pair.id_A, pair.id_B
             if a in obstacles and b in parts:
                 robot_id, obstacle_id, p_GC, n = b, a, pair.p_BCb, -pair.nhat_BA_W
             elif b in obstacles and a in parts:
                 robot_id, obstacle_id, p_GC, n = a, b, pair.p_ACa, pair.nhat_BA_W
+            elif a in parts and b in parts:
+                prox.self_distance.append(pair.distance)
+                prox.self_ids.append((a, b))
+                prox.self_parts.append((parts[a], parts[b]))
+                prox.self_points.append((pair.p_ACa, pair.p_BCb))
+                prox.self_normal.append(pair.nhat_BA_W)
+                continue
             else:
+                continue
+            if pair.distance >= self._profile.influence:
                 continue
             prox.distance.append(pair.distance)
             prox.robot_id.append(robot_id)
@@ -260,17 +301,50 @@ class AvoidStaticObstacles(LeafSystem):
         prox = self._proximity_port.Eval(context)
         output.SetAtIndex(0, min(prox.distance, default=self._profile.influence))
 
+    def _base_repulsion(self, prox) -> np.ndarray:
+        """R: the horizontal sum of the repulsive forces in range, on every part of
+        the robot. Through J^T it is what the obstacles push the base with (the arm
+        rides on the base), so the base circulates when its arm, reaching ahead,
+        meets an obstacle first."""
+        R = np.zeros(2)
+        for k, distance in enumerate(prox.distance):
+            if prox.robot_id[k] in self._geoms:
+                R += self._profile(distance) * prox.n_away[k][:2]
+        return R
+
+    def _update_sense(self, context, discrete_state):
+        sense = context.get_discrete_state(self._sense).get_value()[0]
+        R = self._base_repulsion(self._proximity_port.Eval(context))
+        if not R.any():
+            sense = 0.0
+        elif sense == 0.0:
+            q = self._position_port.Eval(context)
+            g = self._goal[:2] - q[self._i_xy]
+            sense = 1.0 if (-R[1] * g[0] + R[0] * g[1]) >= 0.0 else -1.0
+        discrete_state.set_value(self._sense, [sense])
+
+    def _limb_wrench(self, query, gid, p_GC, f, out):
+        info = self._infos[gid]
+        R_WG = query.GetPoseInWorld(gid).rotation()
+        out[0].append(info.body)
+        out[1].append(np.zeros(3))
+        out[2].append(f)
+        out[3].append(_cross(R_WG.multiply(p_GC - info.p_GBo), f))
+
     def _calc_wrenches(self, context, output):
         prox = self._proximity_port.Eval(context)
-        if not len(prox):
+        has_self = self._self_profile is not None and prox.self_distance
+        if not len(prox) and not has_self:
             output.set_value(PseudoWrenches())
             return
         query = self._query_port.Eval(context)
         steer_angle = self._position_port.Eval(context)[self._i_steer]
         body, p_BP, force, torque, source = [], [], [], [], []
+        rows = (body, p_BP, force, torque)
         steer_by_source: dict[str, float] = {}
         for k, distance in enumerate(prox.distance):
-            info = self._geoms.get(prox.robot_id[k])
+            gid = prox.robot_id[k]
+            info = self._geoms.get(gid)
             if info is None:
                 continue
             magnitude = self._profile(distance)
@@ -279,21 +353,214 @@ class AvoidStaticObstacles(LeafSystem):
             n_away = prox.n_away[k]
             f = magnitude * n_away
             key = self._sources[prox.obstacle_id[k]]
-            body.append(info.body)
-            force.append(f)
             source.append(key)
             if info.kind == "joint":
+                body.append(info.body)
                 p_BP.append(info.X_BG.translation())
+                force.append(f)
                 torque.append(np.zeros(3))
             else:
-                R_WG = query.GetPoseInWorld(prox.robot_id[k]).rotation()
-                p_BP.append(np.zeros(3))
-                torque.append(_cross(R_WG.multiply(prox.p_GC[k] - info.p_GBo), f))
+                self._limb_wrench(query, gid, prox.p_GC[k], f, rows)
             if info.body == self._base_body and (n_away[0] or n_away[1]):
                 away = math.atan2(n_away[1], n_away[0])
                 s = (self._steer_gain * magnitude / self._profile.gain
                      * wrap_angle(away - steer_angle))
                 steer_by_source[key] = steer_by_source.get(key, 0.0) + s
+        if self._sense is not None:
+            sense = context.get_discrete_state(self._sense).get_value()[0]
+            R = self._base_repulsion(prox)
+            if sense != 0.0 and R.any():
+                f = self._circulation * sense * np.array([-R[1], R[0], 0.0])
+                body.append(self._base_body)
+                p_BP.append(np.zeros(3))
+                force.append(f)
+                torque.append(np.zeros(3))
+                source.append("circulation")
+                s = (self._steer_gain * math.hypot(f[0], f[1]) / self._profile.gain
+                     * wrap_angle(math.atan2(f[1], f[0]) - steer_angle))
+                steer_by_source["circulation"] = s
+        if has_self:
+            for k, distance in enumerate(prox.self_distance):
+                magnitude = self._self_profile(distance)
+                if magnitude == 0.0:
+                    continue
+                a, b = prox.self_ids[k]
+                f = magnitude * prox.self_normal[k]
+                p_A, p_B = prox.self_points[k]
+                self._limb_wrench(query, a, p_A, f, rows)
+                self._limb_wrench(query, b, p_B, -f, rows)
+                name = "self:{}-{}".format(*prox.self_parts[k])
+                source += [name, name]
         output.set_value(PseudoWrenches(
             body=body, p_BP=p_BP, force=force, torque=torque, source=source,
             steer=sum(steer_by_source.values()), steer_by_source=steer_by_source))
+
+
+def _gain_with_extra(gain: float, port, context) -> float:
+    """`gain` plus the optional input's value, when that input is connected."""
+    return gain + port.Eval(context)[0] if port.HasValue(context) else gain
+
+
+class Noise(LeafSystem):
+    """The noise schema (paper 2.3, Arkin 1989): a random pseudo-force on the base.
+
+    A horizontal force of magnitude `gain` whose direction is drawn afresh every
+    `persistence` seconds, with a steering pseudo-torque toward it. The direction in
+    window k is drawn from numpy's generator seeded with (seed, k), so a run is the
+    same every time and needs no state.
+    Input `position` (nq); optional input `extra_gain` (1), added to `gain` (the
+    pilot's switch); output `wrenches`.
+    """
+
+    def __init__(self, robot: RobotModel, *, gain: float, persistence: float,
+                 seed: int, steer_gain: float = 1.0):
+        super().__init__()
+        if not persistence > 0:
+            raise ValueError(f"persistence must be positive, got {persistence}")
+        self._gain, self._persistence = float(gain), float(persistence)
+        self._seed = int(seed)
+        self._steer_gain = float(steer_gain)
+        self._base = np.array([robot.base_body])
+        self._i_steer = robot.q_index["steer"]
+        self._window = -1
+        self._angle = 0.0
+        self._position_port = self.DeclareVectorInputPort("position", robot.nq)
+        self._extra_port = self.DeclareVectorInputPort("extra_gain", 1)
+        self.DeclareAbstractOutputPort(
+            "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc)
+
+    def direction(self, t: float) -> float:
+        """The noise direction (rad) at time t."""
+        window = int(t // self._persistence)
+        if window != self._window:
+            rng = np.random.default_rng([self._seed, window])
+            self._window, self._angle = window, float(rng.uniform(-math.pi, math.pi))
+        return self._angle
+
+    def _calc(self, context, output):
+        gain = _gain_with_extra(self._gain, self._extra_port, context)
+        if gain == 0.0:
+            output.set_value(PseudoWrenches())
+            return
+        a = self.direction(context.get_time())
+        steer = self._steer_gain * wrap_angle(
+            a - self._position_port.Eval(context)[self._i_steer])
+        output.set_value(PseudoWrenches(
+            body=self._base, p_BP=np.zeros((1, 3)),
+            force=[[gain * math.cos(a), gain * math.sin(a), 0.0]],
+            torque=np.zeros((1, 3)), source=["noise"], steer=steer,
+            steer_by_source={"noise": steer}))
+
+
+class AvoidPast(LeafSystem):
+    """The avoid-past schema (paper 2.3, Balch and Arkin 1993): repulsion from where
+    the base has recently been.
+
+    Every `period` seconds the base position is stored (the last `memory` of them,
+    as discrete state). Each stored position older than `ignore_recent` samples
+    repels the base within `radius`, linearly from zero at the radius to `gain` at
+    the point, with a steering pseudo-torque away.
+    Input `position` (nq); optional input `extra_gain` (1), added to `gain` (the
+    pilot's switch); output `wrenches`.
+    """
+
+    def __init__(self, robot: RobotModel, *, gain: float, radius: float,
+                 period: float = 0.5, memory: int = 40, ignore_recent: int = 4,
+                 steer_gain: float = 1.0):
+        super().__init__()
+        self._gain, self._radius = float(gain), float(radius)
+        self._memory, self._ignore = int(memory), int(ignore_recent)
+        self._steer_gain = float(steer_gain)
+        self._base = np.array([robot.base_body])
+        self._i_xy = [robot.q_index["base_x"], robot.q_index["base_y"]]
+        self._i_steer = robot.q_index["steer"]
+        # State: `memory` positions (x, y) then the number stored so far.
+        self._state = self.DeclareDiscreteState(np.zeros(2 * self._memory + 1))
+        self._position_port = self.DeclareVectorInputPort("position", robot.nq)
+        self._extra_port = self.DeclareVectorInputPort("extra_gain", 1)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._store)
+        self.DeclareAbstractOutputPort(
+            "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc)
+
+    def _store(self, context, discrete_state):
+        x = context.get_discrete_state(self._state).get_value().copy()
+        n = int(x[-1])
+        points = x[:-1].reshape(self._memory, 2)
+        points = np.roll(points, -1, axis=0)
+        points[-1] = self._position_port.Eval(context)[self._i_xy]
+        discrete_state.set_value(self._state, np.concatenate(
+            (points.reshape(-1), [min(n + 1, self._memory)])))
+
+    def _calc(self, context, output):
+        x = context.get_discrete_state(self._state).get_value()
+        n = int(x[-1]) - self._ignore
+        gain = _gain_with_extra(self._gain, self._extra_port, context)
+        if n <= 0 or gain == 0.0:
+            output.set_value(PseudoWrenches())
+            return
+        points = x[:-1].reshape(self._memory, 2)[-int(x[-1]):-self._ignore]
+        q = self._position_port.Eval(context)
+        d = q[self._i_xy] - points
+        r = np.linalg.norm(d, axis=1)
+        near = (r < self._radius) & (r > 1e-9)
+        if not near.any():
+            output.set_value(PseudoWrenches())
+            return
+        f = (gain * (self._radius - r[near]) / self._radius / r[near]) @ d[near]
+        steer = self._steer_gain * (np.linalg.norm(f) / gain) * wrap_angle(
+            math.atan2(f[1], f[0]) - q[self._i_steer])
+        output.set_value(PseudoWrenches(
+            body=self._base, p_BP=np.zeros((1, 3)), force=[[f[0], f[1], 0.0]],
+            torque=np.zeros((1, 3)), source=["avoid_past"], steer=steer,
+            steer_by_source={"avoid_past": steer}))
+
+
+class AvoidJointLimits(LeafSystem):
+    """Joint-limit avoidance (beyond the paper): pushes arm joints off their limits.
+
+    Within `margin` (rad) of a limit, a pseudo-torque rising linearly from zero to
+    `gain` at the limit turns the joint back. It is expressed as pseudo-wrenches, like
+    every schema's output: a torque about the joint's axis on the child body and the
+    opposite torque on the parent body, so J^T maps it onto that joint alone.
+    Input `position` (nq); output `wrenches`.
+    """
+
+    def __init__(self, robot: RobotModel, *, gain: float, margin: float):
+        super().__init__()
+        if not margin > 0:
+            raise ValueError(f"margin must be positive, got {margin}")
+        plant = robot.plant
+        self._gain, self._margin = float(gain), float(margin)
+        self._kin = _RobotKinematics(robot)
+        self._joints = []
+        for name in ARM_JOINTS:
+            joint = plant.GetJointByName(name, robot.instance)
+            self._joints.append((
+                robot.q_index[name], robot.q_lower[robot.q_index[name]],
+                robot.q_upper[robot.q_index[name]], joint.frame_on_child(),
+                joint.revolute_axis(), int(joint.child_body().index()),
+                int(joint.parent_body().index()), name))
+        self._position_port = self.DeclareVectorInputPort("position", robot.nq)
+        self.DeclareAbstractOutputPort(
+            "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc)
+
+    def _calc(self, context, output):
+        q = self._position_port.Eval(context)
+        body, torque, source = [], [], []
+        for i, lo, hi, frame, axis, child, parent, name in self._joints:
+            push = 0.0
+            if q[i] - lo < self._margin:
+                push = self._gain * (self._margin - (q[i] - lo)) / self._margin
+            elif hi - q[i] < self._margin:
+                push = -self._gain * (self._margin - (hi - q[i])) / self._margin
+            if push == 0.0:
+                continue
+            self._kin.set(q)
+            a_W = frame.CalcRotationMatrixInWorld(self._kin.context).multiply(axis)
+            body += [child, parent]
+            torque += [push * a_W, -push * a_W]
+            source += [f"joint_limit:{name}"] * 2
+        n = len(body)
+        output.set_value(PseudoWrenches(
+            body=body, p_BP=np.zeros((n, 3)), force=np.zeros((n, 3)), torque=torque,
+            source=source))

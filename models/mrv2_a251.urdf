@@ -60,7 +60,7 @@
       <material name="base_grey"/>
     </visual>
     <visual>
-      <origin xyz="0 0 0.6"/>
+      <origin xyz="0 0 0.61"/>
       <geometry><cylinder radius="0.345" length="0.02"/></geometry>
       <material name="dark"/>
     </visual>

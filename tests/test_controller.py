@@ -120,7 +120,10 @@ def test_speed_limits_are_respected(robot, mode):
             assert np.max(np.abs(rates[1:]) / robot.rate_limits[1:]) == pytest.approx(1.0)
 
 
-def _built(data):
+def _built(data, method="paper"):
+    """A diagram of the paper's method (or `method`) for the scenario data."""
+    data = dict(data)
+    data["controller"] = {"method": method, **data.get("controller", {})}
     return build_diagram(scenario_from_data(data, "test"))
 
 

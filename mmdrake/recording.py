@@ -1,0 +1,143 @@
+"""HTML recordings of a run: Drake's Meshcat, headless, saved as one offline file.
+
+Meshcat runs with no browser attached, bound to localhost on a free port. The
+diagram's MeshcatVisualizer publishes poses as the simulation goes; with
+`StartRecording(..., set_visualizations_while_recording=False)` they only go into
+the animation (nothing is sent over the socket), which costs the control loop
+nothing measurable. After the run the paths of the end effector and the base are
+added as lines, the recording is published, and `StaticHtml()` gives one
+self-contained file (three.js, the scene and the animation inlined; no network).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import Meshcat, MeshcatParams, Rgba, Sphere
+from pydrake.math import RigidTransform
+
+from mmdrake.outputs import write_text
+
+DEFAULT_FPS = 30.0
+GOAL_RGBA = Rgba(0.10, 0.70, 0.25, 0.85)
+TIP_PATH_RGBA = Rgba(0.85, 0.15, 0.15, 1.0)
+BASE_PATH_RGBA = Rgba(0.15, 0.30, 0.85, 1.0)
+
+
+@contextlib.contextmanager
+def _quiet_drake():
+    """Silences Drake's info log (Meshcat announces its URL) for the block."""
+    logger = logging.getLogger("drake")
+    previous = logger.level
+    logger.setLevel(logging.WARNING)
+    try:
+        yield
+    finally:
+        logger.setLevel(previous)
+
+
+def make_meshcat() -> Meshcat:
+    """A headless Meshcat on localhost only, on a free port, started quietly."""
+    with _quiet_drake():
+        return Meshcat(MeshcatParams(host="localhost", port=0))
+
+
+def frame_room(meshcat: Meshcat, room_size, goal=None) -> None:
+    """Points the camera at the room from its front (-y side), above: all in view."""
+    sx, sy = (float(v) for v in room_size)
+    span = max(sx, sy)
+    target = np.array([sx / 2, 0.45 * sy, 0.2])
+    camera = np.array([sx / 2, -0.18 * span, 0.78 * span])
+    meshcat.SetCameraPose(camera, target)
+
+
+class Recorder:
+    """Records one run of a diagram built with `build_diagram(..., meshcat=...)`.
+
+    Call `start()` before simulating and `finish(result)` after; `finish` returns
+    the HTML text. The goal marker is added at `start()`, the paths at `finish()`.
+    """
+
+    def __init__(self, built, fps: float = DEFAULT_FPS):
+        if built.meshcat is None:
+            raise ValueError("the diagram was built without a Meshcat")
+        if not fps > 0:
+            raise ValueError(f"frames per second must be positive, got {fps}")
+        self.built = built
+        self.meshcat = built.meshcat
+        self.fps = float(fps)
+
+    def start(self) -> None:
+        m = self.meshcat
+        s = self.built.scenario
+        m.SetProperty("/Grid", "visible", False)
+        m.SetProperty("/Axes", "visible", False)
+        m.SetObject("/marks/goal", Sphere(0.05), GOAL_RGBA)
+        m.SetTransform("/marks/goal", RigidTransform(np.asarray(s.goal, dtype=float)))
+        # A thin post from the floor to the goal shows its height in any view.
+        gx, gy, gz = (float(v) for v in s.goal)
+        m.SetLine("/marks/goal_post", np.array([[gx, gx], [gy, gy], [0.0, gz]]),
+                  2.0, GOAL_RGBA)
+        frame_room(m, s.room.size)
+        m.StartRecording(frames_per_second=self.fps,
+                         set_visualizations_while_recording=False)
+
+    def finish(self, result) -> str:
+        """Stops recording, draws the paths, publishes; returns the HTML."""
+        m = self.meshcat
+        m.StopRecording()
+        add_paths(m, self.built, result.trajectory)
+        m.PublishRecording()
+        return m.StaticHtml()
+
+
+def add_paths(meshcat: Meshcat, built, trajectory: dict) -> None:
+    """The end effector's path and the base's path (on the floor) as lines."""
+    q = trajectory["q"]
+    tip = trajectory["tip"]
+    if len(q) < 2:
+        return
+    robot = built.robot
+    xy = q[:, [robot.q_index["base_x"], robot.q_index["base_y"]]]
+    base = np.column_stack([xy, np.full(len(xy), 0.01)])
+    meshcat.SetLine("/paths/end_effector", np.ascontiguousarray(tip.T), 2.0, TIP_PATH_RGBA)
+    meshcat.SetLine("/paths/base", np.ascontiguousarray(base.T), 2.0, BASE_PATH_RGBA)
+
+
+def shareable(path: str | Path) -> Path:
+    """Gives a written output the usual mode (0666 less the umask): the temporary
+    files that atomic writes rename into place are created private (0600)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    with contextlib.suppress(OSError):
+        os.chmod(path, 0o666 & ~umask)
+    return Path(path)
+
+
+def write_html(path: str | Path, html: str) -> Path:
+    """Writes the recording atomically (temp file, then rename)."""
+    return shareable(write_text(path, html))
+
+
+def record(scenario, path: str | Path | None = None, *, fps: float = DEFAULT_FPS,
+           progress=None, source: str = "<scenario>", extra_schemas=()):
+    """Builds, simulates and records one scenario; returns (RunResult, html).
+
+    Writes the HTML to `path` when given.
+    """
+    from mmdrake.diagram import build_diagram
+    from mmdrake.run import simulate
+
+    built = build_diagram(scenario, meshcat=make_meshcat(), source=source,
+                          extra_schemas=extra_schemas)
+    recorder = Recorder(built, fps)
+    recorder.start()
+    result = simulate(built, progress=progress)
+    html = recorder.finish(result)
+    if path is not None:
+        write_html(path, html)
+    return result, html
