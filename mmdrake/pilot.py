@@ -13,8 +13,8 @@ case of failure." Here:
 - `Pilot`, a LeafSystem in the diagram, watches the end effector's progress toward
   the goal. When it stalls for `patience` seconds it switches the escape schemas on
   (noise and avoid-past, paper 2.3), switches them off again once progress resumes,
-  and, after `give_up_after` seconds without progress, ends the run as failed
-  instead of letting it run to the time limit. Every decision is an event with its
+  and when the escapes have been on for `give_up_after` seconds without real
+  progress, ends the run as failed instead of letting it run to the time limit. Every decision is an event with its
   time, for the run report and the recording.
 """
 
@@ -68,7 +68,9 @@ class Pilot(LeafSystem):
     Output `escape` (2): gain scales for the noise and avoid-past schemas (0 = off).
     Output `failed` (1): 1 once the pilot has given up.
     State: stage (nominal, escaping, failed), best distance, time of the best,
-    best distance when the escapes went on.
+    best distance and time when the escapes went on. While escaping, only progress
+    of `resume_progress` counts (noise alone makes small gains), so a hopeless run
+    ends `give_up_after` seconds after the escapes went on.
     """
 
     def __init__(self, config: sc.PilotConfig, *, progress: float = 0.01,
@@ -77,7 +79,7 @@ class Pilot(LeafSystem):
         self._config = config
         self._progress = float(progress)
         self._resume = float(resume_progress)
-        self._state = self.DeclareDiscreteState([NOMINAL, np.inf, 0.0, np.inf])
+        self._state = self.DeclareDiscreteState([NOMINAL, np.inf, 0.0, np.inf, 0.0])
         self._distance_port = self.DeclareVectorInputPort("goal_distance", 1)
         self.DeclarePeriodicDiscreteUpdateEvent(check_period, 0.0, self._update)
         self.DeclareVectorOutputPort("escape", BasicVector(2), self._calc_escape,
@@ -95,7 +97,7 @@ class Pilot(LeafSystem):
         self.events.append(PilotEvent(float(time), action, reason))
 
     def _update(self, context, discrete_state):
-        stage, best, best_time, escape_best = context.get_discrete_state(
+        stage, best, best_time, escape_best, escape_start = context.get_discrete_state(
             self._state).get_value()
         t = context.get_time()
         d = self._distance_port.Eval(context)[0]
@@ -104,18 +106,19 @@ class Pilot(LeafSystem):
             return
         if d < best - self._progress:
             best, best_time = d, t
-        if stage == ESCAPING and best < escape_best - self._resume:
-            stage = NOMINAL
-            self.log(t, "escapes off", f"progress resumed: {best:.2f} m to the goal")
-        elif stage == NOMINAL and t - best_time >= cfg.patience:
-            stage, escape_best = ESCAPING, best
+        if stage == NOMINAL and t - best_time >= cfg.patience:
+            stage, escape_best, escape_start = ESCAPING, best, t
             self.log(t, "escapes on", f"no progress for {t - best_time:.1f} s at "
                      f"{best:.2f} m from the goal: noise and avoid-past on")
-        elif t - best_time >= cfg.give_up_after:
+        elif stage == ESCAPING and best < escape_best - self._resume:
+            stage, best_time = NOMINAL, t
+            self.log(t, "escapes off", f"progress resumed: {best:.2f} m to the goal")
+        elif stage == ESCAPING and t - escape_start >= cfg.give_up_after:
             stage = FAILED
-            self.log(t, "gave up", f"no progress for {t - best_time:.1f} s with the "
-                     f"escapes on; {best:.2f} m from the goal")
-        discrete_state.set_value(self._state, [stage, best, best_time, escape_best])
+            self.log(t, "gave up", f"escapes on for {t - escape_start:.1f} s without "
+                     f"{self._resume:.2f} m of progress; {best:.2f} m from the goal")
+        discrete_state.set_value(self._state,
+                                 [stage, best, best_time, escape_best, escape_start])
 
     def _stage(self, context) -> float:
         return context.get_discrete_state(self._state).get_value()[0]

@@ -157,7 +157,7 @@ class PilotConfig:
     patience: float = 1.5
     escape_noise: float = 1.0
     escape_avoid_past: float = 1.0
-    give_up_after: float = 20.0
+    give_up_after: float = 15.0
 
 
 @dataclasses.dataclass

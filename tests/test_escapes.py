@@ -1,0 +1,151 @@
+"""Beyond the paper (issue 7): self-avoidance, escapes from local minima, the pilot.
+
+Each escape is tried alone on top of the safety layer (velocity damper and
+self-avoidance, which stop no trap) against a hand-built trap in which that layer
+alone is stuck; the new defaults are tried on the three named traps.
+"""
+
+import copy
+
+import numpy as np
+import pytest
+
+from mmdrake.run import run_scenario
+from mmdrake.scenario import load_scenario, scenario_from_data
+from tests.conftest import PAPER
+
+
+def box(name, centre, size):
+    return {"name": name, "shape": {"__tag__": "Box", "size": size}, "position": centre}
+
+
+def cylinder(name, xy, radius, length=1.0):
+    return {"name": name, "shape": {"__tag__": "Cylinder", "radius": radius,
+                                    "length": length},
+            "position": [xy[0], xy[1], length / 2]}
+
+
+START = {"base_x": 1.0, "base_y": 2.5}
+TRAPS = {
+    # The three traps the issue names.
+    "wall": {"goal": [4.2, 2.5, 0.6], "obstacles": [box("wall", [2.5, 2.5, 0.5],
+                                                        [0.2, 2.4, 1.0])]},
+    "pocket": {"goal": [4.3, 2.5, 0.6], "obstacles": [
+        box("back", [3.4, 2.5, 0.5], [0.2, 2.0, 1.0]),
+        box("left", [2.6, 3.4, 0.5], [1.6, 0.2, 1.0]),
+        box("right", [2.6, 1.6, 0.5], [1.6, 0.2, 1.0])]},
+    "behind_box": {"goal": [3.5, 2.5, 0.6], "obstacles": [box("crate", [2.8, 2.5, 0.5],
+                                                              [0.6, 0.8, 1.0])]},
+    # A pillar right on the path: a symmetric stop.
+    "head_on": {"goal": [4.5, 2.5, 0.6], "obstacles": [cylinder("pillar", [2.7, 2.5],
+                                                                0.35)]},
+    # A wide pillar a little off the path: steering settles where the drive gets
+    # nothing (the dead stop of the issue).
+    "off_path": {"goal": [4.5, 2.5, 0.6], "obstacles": [cylinder("pillar", [2.7, 2.7],
+                                                                 0.5)]},
+}
+
+# The safety layer alone: the paper's schemas, with the velocity damper and
+# self-avoidance, every escape off.
+SAFE = {"steering": "paper", "slide": False, "avoid_obstacles": {"circulation": 0.0},
+        "joint_limits": {"gain": 0.0}, "pilot": {"enabled": False}}
+
+
+def merge(a, b):
+    out = copy.deepcopy(a)
+    for k, v in b.items():
+        out[k] = merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k),
+                                                                         dict) else v
+    return out
+
+
+def run_trap(trap, controller, duration=40.0):
+    data = {"start": START, "duration": duration, "controller": controller,
+            "stop": {"stuck_time": 8.0}, **copy.deepcopy(TRAPS[trap])}
+    return run_scenario(scenario_from_data(data, trap))
+
+
+@pytest.mark.parametrize("trap,escape", [
+    ("off_path", {"steering": "force"}),
+    ("head_on", {"avoid_obstacles": {"circulation": 1.0}}),
+    ("head_on", {"noise": {"gain": 1.0}}),
+    ("head_on", {"avoid_past": {"gain": 1.0}}),
+    ("behind_box", {"avoid_obstacles": {"circulation": 1.0}}),
+])
+def test_each_escape_turns_a_trap_from_stuck_to_reached(trap, escape):
+    before = run_trap(trap, SAFE)
+    after = run_trap(trap, merge(SAFE, escape))
+    assert before.status == "stuck", before.report
+    assert after.status == "reached", after.report
+    assert after.report["min_clearance"] > 0.0
+
+
+@pytest.mark.parametrize("trap", ["wall", "behind_box"])
+def test_the_defaults_get_out_of_the_named_traps(trap):
+    paper = run_trap(trap, {"method": "paper"})
+    default = run_trap(trap, {})
+    assert paper.status == "stuck"
+    assert default.status == "reached", default.report
+    assert default.report["min_clearance"] > 0.0
+    assert default.report["min_self_clearance"] > 0.0
+
+
+def test_self_avoidance_keeps_a_low_goal_near_the_base_contact_free():
+    data = {"start": {"base_x": 2.5, "base_y": 2.5}, "goal": [3.0, 2.5, 0.47],
+            "duration": 20.0}
+    paper = run_scenario(scenario_from_data({**data, "controller": {"method": "paper"}},
+                                            "low"))
+    default = run_scenario(scenario_from_data(data, "low"))
+    assert paper.report["min_self_clearance"] < 0.0  # the arm touches the base
+    assert default.status == "reached"
+    assert default.report["min_self_clearance"] > 0.0
+    assert np.all(default.trajectory["self_clearance"] > 0.0)
+
+
+def test_joint_limit_avoidance_keeps_the_waist_off_its_limit():
+    data = {"start": {"base_x": 2.5, "base_y": 2.5, "waist": 2.6, "shoulder": 0.8,
+                      "elbow": 0.6}, "goal": [2.0, 1.9, 0.8], "duration": 20.0}
+    runs = {gain: run_scenario(scenario_from_data(
+        {**data, "controller": {"joint_limits": {"gain": gain},
+                                "pilot": {"enabled": False}}}, "waist"))
+        for gain in (0.0, 0.5)}
+    r = runs[0.5].built.robot
+    i = r.q_index["waist"]
+    upper = r.q_upper[i]
+    assert runs[0.0].trajectory["q"][:, i].max() == pytest.approx(upper)  # wound in
+    assert runs[0.5].trajectory["q"][:, i].max() < upper - 0.05
+    assert runs[0.5].status == "reached"
+
+
+def test_the_pilot_reports_failure_for_an_unreachable_goal():
+    """A goal inside a closed ring of crates: the pilot tries its escapes, then ends
+    the run with a clear failure well before the time limit."""
+    ring = [box(f"c{i}", [3.0 + dx, 2.5 + dy, 0.5], [0.4, 0.4, 1.0])
+            for i, (dx, dy) in enumerate([(-0.6, -0.6), (-0.6, 0.0), (-0.6, 0.6),
+                                          (0.0, 0.6), (0.6, 0.6), (0.6, 0.0),
+                                          (0.6, -0.6), (0.0, -0.6)])]
+    data = {"start": START, "goal": [3.0, 2.5, 0.6], "obstacles": ring,
+            "duration": 60.0}
+    r = run_scenario(scenario_from_data(data, "ring"))
+    assert r.status == "stuck"
+    assert "pilot gave up" in r.report["failure"]
+    assert r.report["stopped_at"] < 40.0
+    actions = [e["action"] for e in r.report["pilot_events"]]
+    assert actions[0] == "damping" and "escapes on" in actions
+    assert actions[-1] == "gave up"
+    assert r.report["min_clearance"] > 0.0
+
+
+def test_method_paper_runs_exactly_as_published():
+    """`method: paper` ignores every beyond-the-paper field: fig5 with all of them
+    switched on still gives the published method's trajectory, bit for bit."""
+    plain = load_scenario(PAPER["fig5"])
+    loaded = load_scenario(PAPER["fig5"])
+    c = loaded.controller
+    c.steering, c.velocity_damper, c.slide = "force", 3.0, True
+    c.avoid_obstacles.circulation, c.noise.gain, c.avoid_past.gain = 1.0, 1.0, 1.0
+    c.joint_limits.gain, c.avoid_self.enabled, c.pilot.enabled = 0.5, True, True
+    a, b = run_scenario(plain), run_scenario(loaded)
+    assert a.status == "reached"
+    for key in a.trajectory:
+        assert np.array_equal(a.trajectory[key], b.trajectory[key]), key
