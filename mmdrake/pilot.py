@@ -14,8 +14,8 @@ case of failure." Here:
   the goal. When it stalls for `patience` seconds it switches the escape schemas on
   (noise and avoid-past, paper 2.3), switches them off again once progress resumes,
   and when the escapes have been on for `give_up_after` seconds without real
-  progress, ends the run as failed instead of letting it run to the time limit. Every decision is an event with its
-  time, for the run report and the recording.
+  progress, ends the run as failed instead of letting it run to the time limit.
+  Every decision is an event with its time, for the run report and the recording.
 """
 
 from __future__ import annotations
