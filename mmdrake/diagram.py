@@ -207,10 +207,14 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
         self_profile=RepulsionProfile(
             "linear", gain=cfg.avoid_self.gain, influence=cfg.avoid_self.influence,
             margin=cfg.avoid_self.margin) if cfg.avoid_self.enabled else None,
-        circulation=a.circulation, goal=s.goal, period=s.control_period))
+        circulation=a.circulation, goal=s.goal, period=s.control_period,
+        circulation_input=cfg.pilot.enabled, goal_relief=a.goal_relief))
     avoid.set_name("avoid_static_obstacle")
     builder.Connect(query, avoid.GetInputPort("query"))
     builder.Connect(position, avoid.GetInputPort("position"))
+    if a.goal_relief > 0:
+        builder.Connect(move_to_goal.GetOutputPort("goal_distance"),
+                        avoid.GetInputPort("goal_distance"))
     schemas = [move_to_goal, avoid]
 
     # Beyond the paper: joint-limit avoidance; noise and avoid-past (paper 2.3),
@@ -252,11 +256,13 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
         pilot.set_name("pilot")
         builder.Connect(move_to_goal.GetOutputPort("goal_distance"),
                         pilot.GetInputPort("goal_distance"))
-        split = builder.AddSystem(Demultiplexer(2))
+        split = builder.AddSystem(Demultiplexer(4))
         split.set_name("escape_gains")
         builder.Connect(pilot.GetOutputPort("escape"), split.get_input_port())
         builder.Connect(split.get_output_port(0), noise.GetInputPort("extra_gain"))
         builder.Connect(split.get_output_port(1), past.GetInputPort("extra_gain"))
+        builder.Connect(split.get_output_port(2), move_to_goal.GetInputPort("gain_scale"))
+        builder.Connect(split.get_output_port(3), avoid.GetInputPort("circulation_scale"))
         if cfg.pilot.choose_damping:
             chosen, reason = select_damping(s)
             functions = chosen or functions

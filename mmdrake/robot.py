@@ -35,6 +35,12 @@ L4, L5, L6 = 0.254, 0.254, 0.152  # upper arm, forearm, wrist-tilt axis to tip (
 REACH = L4 + L5 + L6              # 0.66 m, the paper's 26 in
 TIP_FRAME = "gripper_tip"
 
+# Below this height no pose of the arm puts the gripper tip without the wrist or the
+# gripper touching the base (measured by sampling 60,000 arm poses: the best
+# self-clearance is -3 mm at 0.44 m, +6 mm at 0.45 m, +27 mm at 0.47 m). Goals lower
+# than this are unreachable without self-contact; tests/test_model.py re-checks it.
+MIN_CONTACT_FREE_GOAL_HEIGHT = 0.445  # m
+
 # The robot's own pairs of collision shapes that can come together: the arm's far
 # links against the base and turret, and the gripper folding onto the upper arm.
 # Adjacent links, and shapes whose distance no joint can change, are left out.

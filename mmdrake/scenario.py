@@ -98,7 +98,9 @@ class AvoidObstaclesConfig:
     """The avoid-static-obstacle schema (paper 4.2); see schemas.RepulsionProfile.
 
     `circulation` (beyond the paper): the tangential field's gain, relative to the
-    base's summed repulsion; 0 switches it off.
+    base's summed repulsion; 0 switches it off. `goal_relief` (beyond the paper,
+    m): within this distance of the goal the arm's repulsion fades; 0 switches it
+    off.
     """
 
     gain: float = 3.0
@@ -109,6 +111,7 @@ class AvoidObstaclesConfig:
     joint_repulsion: bool = True
     limb_repulsion: bool = True
     circulation: float = 1.0
+    goal_relief: float = 0.0
 
 
 @dataclasses.dataclass
@@ -157,6 +160,9 @@ class PilotConfig:
     patience: float = 1.5
     escape_noise: float = 1.0
     escape_avoid_past: float = 1.0
+    follow_after: float = 4.0
+    follow_goal_scale: float = 0.3
+    follow_circulation: float = 3.0
     give_up_after: float = 15.0
 
 
@@ -220,6 +226,7 @@ def as_published(c: ControllerConfig) -> ControllerConfig:
     c.steering = "paper"
     c.avoid_self.enabled = False
     c.avoid_obstacles.circulation = 0.0
+    c.avoid_obstacles.goal_relief = 0.0
     c.noise.gain = 0.0
     c.avoid_past.gain = 0.0
     c.joint_limits.gain = 0.0
@@ -534,6 +541,7 @@ def validate(s: Scenario, source: str = "<scenario>") -> None:
             ("force_steer_gain", c.force_steer_gain, False),
             ("velocity_damper", c.velocity_damper, False),
             ("avoid_obstacles.circulation", a.circulation, False),
+            ("avoid_obstacles.goal_relief", a.goal_relief, False),
             ("avoid_self.gain", c.avoid_self.gain, False),
             ("avoid_self.influence", c.avoid_self.influence, True),
             ("noise.gain", c.noise.gain, False),
@@ -546,6 +554,9 @@ def validate(s: Scenario, source: str = "<scenario>") -> None:
             ("pilot.patience", c.pilot.patience, True),
             ("pilot.escape_noise", c.pilot.escape_noise, False),
             ("pilot.escape_avoid_past", c.pilot.escape_avoid_past, False),
+            ("pilot.follow_after", c.pilot.follow_after, True),
+            ("pilot.follow_goal_scale", c.pilot.follow_goal_scale, False),
+            ("pilot.follow_circulation", c.pilot.follow_circulation, False),
             ("pilot.give_up_after", c.pilot.give_up_after, True)):
         ok = value > 0 if positive else value >= 0
         _require(ok, source, f"controller.{path}", f"must be "

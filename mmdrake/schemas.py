@@ -57,6 +57,8 @@ class MoveToGoal(LeafSystem):
            the tip is within `tolerance` of the goal (4, step 1), and then no force.
     Output `goal_distance` (1): |goal - tip| (m).
     Output `tip_position` (3): the tip in the world frame.
+    Optional input `gain_scale` (1): multiplies f_c (the pilot lowers it to follow
+    an obstacle's boundary).
     """
 
     def __init__(self, robot: RobotModel, goal, *, gain: float = 1.0,
@@ -74,6 +76,7 @@ class MoveToGoal(LeafSystem):
         self._body = np.array([robot.tip_body])
         self._p_BP = robot.p_BTip.reshape(1, 3)
         self._position_port = self.DeclareVectorInputPort("position", robot.nq)
+        self._scale_port = self.DeclareVectorInputPort("gain_scale", 1)
         self.DeclareAbstractOutputPort(
             "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc_wrenches)
         self.DeclareVectorOutputPort("goal_distance", BasicVector(1), self._calc_distance)
@@ -100,7 +103,9 @@ class MoveToGoal(LeafSystem):
         if distance <= self._tolerance:
             output.set_value(PseudoWrenches(halt=True))
             return
-        force = (self._gain / distance) * error
+        scale = (self._scale_port.Eval(context)[0] if self._scale_port.HasValue(context)
+                 else 1.0)
+        force = (self._gain * scale / distance) * error
         dx = self._goal[0] - q[self._i_x]
         dy = self._goal[1] - q[self._i_y]
         steer = 0.0
@@ -220,6 +225,11 @@ class AvoidStaticObstacles(LeafSystem):
              Its sense is chosen once, toward the goal's side, when obstacles come
              into range and kept until none is: one sense for all obstacles in
              range, so neighbours cannot cancel each other.
+           - goal relief (`goal_relief` = rho > 0): within rho of the goal the arm's
+             repulsion is scaled by (d_goal / rho)^2, so a goal next to an obstacle
+             stays reachable (Ge and Cui 2000's goal-nonreachable-with-obstacles-
+             nearby fix); the base's repulsion is kept, and the velocity damper
+             still bounds the approach.
     Output `clearance` (1): the smallest robot-obstacle signed distance in range,
            or the threshold when nothing is in range.
     """
@@ -228,7 +238,8 @@ class AvoidStaticObstacles(LeafSystem):
                  obstacle_names: dict, *, profile: RepulsionProfile,
                  steer_gain: float = 1.0, joint_repulsion: bool = True,
                  limb_repulsion: bool = True, self_profile: RepulsionProfile | None = None,
-                 circulation: float = 0.0, goal=None, period: float = 0.01):
+                 circulation: float = 0.0, goal=None, period: float = 0.01,
+                 circulation_input: bool = False, goal_relief: float = 0.0):
         super().__init__()
         self._profile = profile
         self._self_profile = self_profile
@@ -256,8 +267,15 @@ class AvoidStaticObstacles(LeafSystem):
         self.DeclareAbstractOutputPort(
             "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc_wrenches)
         self.DeclareVectorOutputPort("clearance", BasicVector(1), self._calc_clearance)
+        self._goal_relief = float(goal_relief)
+        self._goal_distance_port = None
+        if self._goal_relief > 0.0:
+            self._goal_distance_port = self.DeclareVectorInputPort("goal_distance", 1)
         self._sense = None
-        if self._circulation > 0.0:
+        self._scale_port = None
+        if circulation_input:
+            self._scale_port = self.DeclareVectorInputPort("circulation_scale", 1)
+        if self._circulation > 0.0 or circulation_input:
             if self._goal is None:
                 raise ValueError("circulation needs the goal")
             self._sense = self.DeclareDiscreteState(1)
@@ -312,11 +330,20 @@ class AvoidStaticObstacles(LeafSystem):
                 R += self._profile(distance) * prox.n_away[k][:2]
         return R
 
+    def _circulation_gain(self, context) -> tuple[float, bool]:
+        """(gain, following): the gain, scaled by the pilot's input when connected;
+        a scale above 1 is the pilot's boundary following, which keeps the sense."""
+        if self._scale_port is None or not self._scale_port.HasValue(context):
+            return self._circulation, False
+        scale = self._scale_port.Eval(context)[0]
+        return self._circulation * scale if self._circulation else scale, scale > 1.0
+
     def _update_sense(self, context, discrete_state):
         sense = context.get_discrete_state(self._sense).get_value()[0]
         R = self._base_repulsion(self._proximity_port.Eval(context))
+        _, following = self._circulation_gain(context)
         if not R.any():
-            sense = 0.0
+            sense = sense if following else 0.0
         elif sense == 0.0:
             q = self._position_port.Eval(context)
             g = self._goal[:2] - q[self._i_xy]
@@ -342,12 +369,18 @@ class AvoidStaticObstacles(LeafSystem):
         body, p_BP, force, torque, source = [], [], [], [], []
         rows = (body, p_BP, force, torque)
         steer_by_source: dict[str, float] = {}
+        relief = 1.0
+        if self._goal_distance_port is not None:
+            d_goal = self._goal_distance_port.Eval(context)[0]
+            relief = min(1.0, d_goal / self._goal_relief) ** 2
         for k, distance in enumerate(prox.distance):
             gid = prox.robot_id[k]
             info = self._geoms.get(gid)
             if info is None:
                 continue
             magnitude = self._profile(distance)
+            if info.body != self._base_body:
+                magnitude *= relief
             if magnitude == 0.0:
                 continue
             n_away = prox.n_away[k]
@@ -366,11 +399,12 @@ class AvoidStaticObstacles(LeafSystem):
                 s = (self._steer_gain * magnitude / self._profile.gain
                      * wrap_angle(away - steer_angle))
                 steer_by_source[key] = steer_by_source.get(key, 0.0) + s
-        if self._sense is not None:
+        gain = self._circulation_gain(context)[0] if self._sense is not None else 0.0
+        if gain > 0.0:
             sense = context.get_discrete_state(self._sense).get_value()[0]
             R = self._base_repulsion(prox)
             if sense != 0.0 and R.any():
-                f = self._circulation * sense * np.array([-R[1], R[0], 0.0])
+                f = gain * sense * np.array([-R[1], R[0], 0.0])
                 body.append(self._base_body)
                 p_BP.append(np.zeros(3))
                 force.append(f)

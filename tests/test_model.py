@@ -109,3 +109,43 @@ def test_collision_geometry_for_every_limb_and_the_base():
     wheels = plant.GetBodyByName("wheels")
     assert not plant.GetCollisionGeometriesForBody(wheels)
     assert plant.GetVisualGeometriesForBody(wheels)
+
+
+def test_low_goals_cannot_be_reached_without_touching_the_base():
+    """MIN_CONTACT_FREE_GOAL_HEIGHT: below it every sampled arm pose that puts the
+    tip there has the wrist or gripper in the base; just above it some pose is free."""
+    from mmdrake.diagram import build_diagram
+    from mmdrake.robot import MIN_CONTACT_FREE_GOAL_HEIGHT
+    from mmdrake.scenario import scenario_from_data
+
+    built = build_diagram(scenario_from_data({"start": {"base_x": 2.5, "base_y": 2.5}},
+                                             "reach"))
+    robot = built.robot
+    context = built.diagram.CreateDefaultContext()
+    state = built.integrator.GetMyMutableContextFromRoot(context)
+    sg_context = built.scene_graph.GetMyContextFromRoot(context)
+    plant_context = built.plant.CreateDefaultContext()
+    rng = np.random.default_rng(445)
+    q = built.start_positions()
+    low_free, high_free, low_seen = 0, 0, 0
+    for _ in range(20000):
+        q[robot.q_index["shoulder"]] = rng.uniform(1.2, robot.q_upper[robot.q_index[
+            "shoulder"]])
+        q[robot.q_index["elbow"]] = rng.uniform(-0.3, 1.4)
+        q[robot.q_index["wrist_tilt"]] = rng.uniform(-0.5, 1.92)
+        built.plant.SetPositions(plant_context, q)
+        z = robot.tip_frame.CalcPoseInWorld(plant_context).translation()[2]
+        low = z < MIN_CONTACT_FREE_GOAL_HEIGHT - 0.01
+        high = MIN_CONTACT_FREE_GOAL_HEIGHT + 0.015 < z < 0.49
+        if not (low or high):
+            continue
+        state.get_mutable_discrete_state(0).SetFromVector(q)
+        query = built.scene_graph.get_query_output_port().Eval(sg_context)
+        pairs = query.ComputeSignedDistancePairwiseClosestPoints(0.2)
+        free = min((p.distance for p in pairs), default=1.0) > 0.0
+        low_seen += low
+        low_free += low and free
+        high_free += high and free
+    assert low_seen > 800
+    assert low_free == 0
+    assert high_free > 0
