@@ -1,0 +1,353 @@
+"""Seeded random scenes for the success suite: one seed, one scene, one scenario file.
+
+A scene is a start pose of the base (anywhere in an 8 m x 8 m room, wheels pointing
+any way, the arm raised as in the paper's figures), a goal 2-5 m away in any
+direction at a pickable height (0.4-0.9 m), and K obstacles of 0.1-0.25 m
+(radius, or half edge of a box) placed near the straight path from the start to
+the goal, never over the start footprint or the goal.
+
+Families (what the obstacles are):
+- "mixed": each obstacle a floating sphere or a floor-standing box or cylinder;
+- "spheres": floating spheres only (they can pass over the base and meet the arm);
+- "floor": boxes and cylinders standing on the floor (they block the base).
+
+Determinism: the start and goal come from `default_rng(seed)` alone, so every K and
+every family of one seed share them; the obstacles come from
+`default_rng([seed, family id])`, drawn one after the other, so the scene with K = 3
+holds the K = 1 scene's obstacle plus two more. A scene is plain scenario data
+(`scene_data`), a checked `Scenario` (`make_scene`) or a YAML file that
+`mmdrake run` replays (`write_scene`).
+
+`reachable` is a geometric check used to classify failures as "unreachable": the
+goal is at or above the lowest height the arm reaches without touching the base
+(`arm_reachable`; goals from 0.4 m are drawn, and below 0.445 m none is reachable
+contact-free), and some collision-free base position within the arm's reach of the
+goal is connected to the start in the plane (`base_reachable`). Both are necessary
+conditions for success, not sufficient ones.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from mmdrake import scenario as sc
+from mmdrake.outputs import write_text
+from mmdrake.robot import (
+    BASE_HEIGHT,
+    BASE_RADIUS,
+    DRIVE_SPEED_LIMIT,
+    MIN_CONTACT_FREE_GOAL_HEIGHT,
+    REACH,
+    SHOULDER_HEIGHT,
+)
+
+FAMILIES = ("mixed", "spheres", "floor")
+_FAMILY_ID = {name: i + 1 for i, name in enumerate(FAMILIES)}
+
+ROOM = 8.0                      # m, square room
+START_MARGIN = 1.0              # m, start base centre this far from the walls
+GOAL_MARGIN = 0.5               # m, goal this far from the walls
+GOAL_DISTANCE = (2.0, 5.0)      # m, horizontal distance start base -> goal
+GOAL_HEIGHT = (0.4, 0.9)        # m, pickable heights
+OBSTACLE_SIZE = (0.1, 0.25)     # m, radius or half edge
+FLOOR_HEIGHT = (0.3, 1.2)       # m, height of a floor-standing obstacle
+SPHERE_CENTRE_HEIGHT = (0.3, 1.3)  # m
+PATH_SPAN = (0.15, 0.85)        # fraction of the straight path where obstacles go
+PATH_OFFSET = 0.45              # m, at most this far to the side of the path
+START_CLEARANCE = 0.15          # m, from the base footprint at the start
+GOAL_CLEARANCE = 0.15           # m, from the goal point
+PAPER_ARM = {"waist": -0.6, "shoulder": 0.15, "elbow": 0.3, "wrist_tilt": 0.3,
+             "wrist_twist": 0.0}
+COLORS = {"Sphere": [0.35, 0.55, 0.75, 1.0], "Box": [0.60, 0.42, 0.28, 1.0],
+          "Cylinder": [0.55, 0.50, 0.35, 1.0]}
+_MAX_TRIES = 200
+MAX_K = 50
+
+
+def _check_args(seed, k: int, family: str):
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"scene seed must be a non-negative integer, got {seed!r}")
+    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 0 <= k <= MAX_K:
+        raise ValueError(f"obstacle count K must be an integer in [0, {MAX_K}], got {k!r}")
+    if family not in FAMILIES:
+        raise ValueError(f"unknown scene family {family!r}; use one of "
+                         f"{', '.join(FAMILIES)}")
+
+
+def _start_and_goal(seed: int):
+    rng = np.random.default_rng(seed)
+    start = rng.uniform(START_MARGIN, ROOM - START_MARGIN, size=2)
+    steer = float(rng.uniform(-math.pi, math.pi))
+    lo, hi = GOAL_MARGIN, ROOM - GOAL_MARGIN
+    for _ in range(_MAX_TRIES):
+        distance = rng.uniform(*GOAL_DISTANCE)
+        angle = rng.uniform(-math.pi, math.pi)
+        goal_xy = start + distance * np.array([math.cos(angle), math.sin(angle)])
+        if lo <= goal_xy[0] <= hi and lo <= goal_xy[1] <= hi:
+            break
+    else:  # pragma: no cover - the room always holds a 2 m step from a start
+        raise RuntimeError(f"seed {seed}: no goal fits in the room")
+    z = float(rng.uniform(*GOAL_HEIGHT))
+    return start, steer, np.array([goal_xy[0], goal_xy[1], z])
+
+
+def _footprint_radius(ob: dict) -> float:
+    """Radius of a circle holding the obstacle's horizontal footprint."""
+    shape = ob["shape"]
+    if shape["__tag__"] == "Box":
+        return math.hypot(shape["size"][0], shape["size"][1]) / 2
+    return shape["radius"]
+
+
+def _draw_obstacle(rng, family: str, start, goal) -> dict:
+    """One obstacle near the straight path (not yet checked against anything)."""
+    kind = {"spheres": "Sphere", "floor": ("Box", "Cylinder")[rng.integers(2)],
+            "mixed": ("Sphere", "Box", "Cylinder")[rng.integers(3)]}[family]
+    t = rng.uniform(*PATH_SPAN)
+    offset = rng.uniform(-PATH_OFFSET, PATH_OFFSET)
+    path = goal[:2] - start
+    normal = np.array([-path[1], path[0]]) / np.linalg.norm(path)
+    xy = start + t * path + offset * normal
+    size = rng.uniform(*OBSTACLE_SIZE)
+    if kind == "Sphere":
+        z = rng.uniform(*SPHERE_CENTRE_HEIGHT)
+        shape = {"__tag__": "Sphere", "radius": round(float(size), 4)}
+    elif kind == "Box":
+        other = rng.uniform(*OBSTACLE_SIZE)
+        height = rng.uniform(*FLOOR_HEIGHT)
+        z = height / 2
+        shape = {"__tag__": "Box", "size": [round(float(2 * size), 4),
+                                            round(float(2 * other), 4),
+                                            round(float(height), 4)]}
+    else:
+        height = rng.uniform(*FLOOR_HEIGHT)
+        z = height / 2
+        shape = {"__tag__": "Cylinder", "radius": round(float(size), 4),
+                 "length": round(float(height), 4)}
+    return {"shape": shape, "position": [round(float(xy[0]), 4),
+                                         round(float(xy[1]), 4), round(float(z), 4)],
+            "color": list(COLORS[kind])}
+
+
+def _obstacle_object(ob: dict) -> sc.Obstacle:
+    shape = ob["shape"]
+    kind = shape["__tag__"]
+    if kind == "Sphere":
+        solid = sc.Sphere(radius=shape["radius"])
+    elif kind == "Box":
+        solid = sc.Box(size=list(shape["size"]))
+    else:
+        solid = sc.Cylinder(radius=shape["radius"], length=shape["length"])
+    return sc.Obstacle(name=ob.get("name", ""), shape=solid,
+                       position=list(ob["position"]))
+
+
+def _acceptable(ob: dict, placed: list[dict], start, goal) -> bool:
+    """Not over the start footprint, not near the goal point, no overlap with `placed`."""
+    xy = np.asarray(ob["position"][:2])
+    r = _footprint_radius(ob)
+    if np.linalg.norm(xy - start) < BASE_RADIUS + START_CLEARANCE + r:
+        return False
+    if sc.point_in_obstacle(goal, _obstacle_object(ob), margin=GOAL_CLEARANCE):
+        return False
+    for other in placed:
+        gap = np.linalg.norm(xy - np.asarray(other["position"][:2]))
+        if gap < r + _footprint_radius(other) + 0.05:
+            return False
+    return True
+
+
+def scene_data(seed: int, k: int, family: str = "mixed") -> dict:
+    """The scene of `seed` with `k` obstacles as raw scenario data (a dict)."""
+    _check_args(seed, k, family)
+    seed, k = int(seed), int(k)
+    start, steer, goal = _start_and_goal(seed)
+    rng = np.random.default_rng([seed, _FAMILY_ID[family]])
+    obstacles: list[dict] = []
+    while len(obstacles) < k:
+        for attempt in range(_MAX_TRIES):
+            ob = _draw_obstacle(rng, family, start, goal)
+            # Obstacles may overlap one another when the path is crowded.
+            if _acceptable(ob, obstacles if attempt < _MAX_TRIES // 2 else [],
+                           start, goal):
+                break
+        else:  # pragma: no cover - the corridor is never covered by start and goal
+            raise RuntimeError(f"seed {seed}: cannot place obstacle {len(obstacles)}")
+        obstacles.append({"name": f"{ob['shape']['__tag__'].lower()}_{len(obstacles)}",
+                          **ob})
+    return {
+        "name": scene_name(seed, k, family),
+        "description": f"mmdrake bench scene: seed {seed}, {k} obstacles, "
+                       f"family {family}",
+        "start": {"base_x": round(float(start[0]), 4),
+                  "base_y": round(float(start[1]), 4),
+                  "steer": round(steer, 4), **PAPER_ARM},
+        "goal": [round(float(v), 4) for v in goal],
+        "obstacles": obstacles,
+        "room": {"size": [ROOM, ROOM]},
+        "duration": 30.0,
+        "control_period": 0.01,
+        "seed": seed,
+    }
+
+
+def scene_name(seed: int, k: int, family: str = "mixed") -> str:
+    return f"scene_{family}_s{seed}_k{k}"
+
+
+def deep_merge(base: dict, overrides: dict) -> dict:
+    """A copy of `base` with `overrides` merged in, mappings key by key."""
+    out = copy.deepcopy(base)
+    for key, value in (overrides or {}).items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict) \
+                and "__tag__" not in value:
+            out[key] = deep_merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def make_scene(seed: int, k: int, family: str = "mixed",
+               overrides: dict | None = None) -> sc.Scenario:
+    """The checked Scenario of a scene, with optional overrides (a controller variant).
+
+    Raises ScenarioError when the overrides do not fit the scenario schema.
+    """
+    data = deep_merge(scene_data(seed, k, family), overrides or {})
+    return sc.scenario_from_data(data, source=scene_name(seed, k, family))
+
+
+class _Tagged(dict):
+    """A mapping written as `!Tag {...}`."""
+
+
+class _Dumper(yaml.SafeDumper):
+    """Writes tagged shapes and short numeric lists in flow style."""
+
+
+def _represent_tagged(dumper, data):
+    return dumper.represent_mapping("!" + data["__tag__"],
+                                    {k: v for k, v in data.items() if k != "__tag__"},
+                                    flow_style=True)
+
+
+def _represent_list(dumper, data):
+    flow = all(isinstance(v, (int, float)) for v in data)
+    return dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=flow)
+
+
+_Dumper.add_representer(_Tagged, _represent_tagged)
+_Dumper.add_representer(list, _represent_list)
+
+
+def _tag(raw):
+    if isinstance(raw, dict):
+        out = {k: _tag(v) for k, v in raw.items()}
+        return _Tagged(out) if "__tag__" in raw else out
+    if isinstance(raw, list):
+        return [_tag(v) for v in raw]
+    return raw
+
+
+def scene_yaml(data: dict) -> str:
+    """Scenario data as a YAML file `mmdrake run` loads (shapes as `!Tag {...}`)."""
+    head = f"# {data.get('description', '')}\n# replay: mmdrake run <this file>\n"
+    return head + yaml.dump(_tag(data), Dumper=_Dumper, sort_keys=False)
+
+
+def write_scene(path: str | Path, seed: int, k: int, family: str = "mixed",
+                overrides: dict | None = None) -> Path:
+    """Writes one scene (with optional overrides) as a scenario YAML file, atomically."""
+    data = deep_merge(scene_data(seed, k, family), overrides or {})
+    sc.scenario_from_data(data, source=scene_name(seed, k, family))  # checked first
+    return write_text(path, scene_yaml(data))
+
+
+def horizontal_reach(z: float) -> float:
+    """How far from the base axis the gripper tip can reach at height z (m)."""
+    dz = z - SHOULDER_HEIGHT
+    return math.sqrt(max(REACH * REACH - dz * dz, 0.0))
+
+
+def time_lower_bound(data: dict) -> float:
+    """A lower bound on the time to goal (s): the base must cover the horizontal
+    distance to the goal less the arm's reach at the goal height, at top speed."""
+    start = np.array([data["start"]["base_x"], data["start"]["base_y"]])
+    goal = np.asarray(data["goal"], dtype=float)
+    distance = float(np.linalg.norm(goal[:2] - start)) - horizontal_reach(goal[2])
+    return max(distance, 0.0) / DRIVE_SPEED_LIMIT
+
+
+def _base_blockers(obstacles: list[dict]):
+    """(kind, centre xy, half extents or radius) of obstacles that reach the base."""
+    out = []
+    for ob in obstacles:
+        shape, (x, y, z) = ob["shape"], ob["position"]
+        kind = shape["__tag__"]
+        if kind == "Sphere":
+            r = shape["radius"]
+            above = max(z - BASE_HEIGHT, 0.0)
+            if above < r:
+                out.append(("circle", x, y, math.sqrt(r * r - above * above)))
+        elif kind == "Cylinder":
+            if z - shape["length"] / 2 < BASE_HEIGHT:
+                out.append(("circle", x, y, shape["radius"]))
+        elif z - shape["size"][2] / 2 < BASE_HEIGHT:
+            out.append(("box", x, y, (shape["size"][0] / 2, shape["size"][1] / 2)))
+    return out
+
+
+def arm_reachable(data: dict) -> bool:
+    """Whether some arm pose reaches the goal's height without touching the base
+    (robot.MIN_CONTACT_FREE_GOAL_HEIGHT)."""
+    return data["goal"][2] >= MIN_CONTACT_FREE_GOAL_HEIGHT
+
+
+def reachable(data: dict) -> bool:
+    """Both necessary conditions: the base can get near the goal, the arm reach it."""
+    return arm_reachable(data) and base_reachable(data)
+
+
+def base_reachable(data: dict, cell: float = 0.05) -> bool:
+    """Whether a collision-free base position within reach of the goal is connected
+    to the start (grid flood fill of the base's free space in the plane)."""
+    lo, hi = -1.0, ROOM + 1.0
+    n = int(round((hi - lo) / cell))
+    axis = lo + cell * (np.arange(n) + 0.5)
+    X, Y = np.meshgrid(axis, axis, indexing="ij")
+    free = np.ones_like(X, dtype=bool)
+    for kind, x, y, ext in _base_blockers(data["obstacles"]):
+        if kind == "circle":
+            d = np.hypot(X - x, Y - y) - ext
+        else:
+            dx = np.maximum(np.abs(X - x) - ext[0], 0.0)
+            dy = np.maximum(np.abs(Y - y) - ext[1], 0.0)
+            d = np.hypot(dx, dy)
+        free &= d > BASE_RADIUS
+    goal = np.asarray(data["goal"], dtype=float)
+    to_goal = np.hypot(X - goal[0], Y - goal[1])
+    near = free & (to_goal <= horizontal_reach(goal[2]))
+    if goal[2] < BASE_HEIGHT:
+        near &= to_goal > BASE_RADIUS + 0.02
+    sx, sy = data["start"]["base_x"], data["start"]["base_y"]
+    i, j = int((sx - lo) / cell), int((sy - lo) / cell)
+    reached = np.zeros_like(free)
+    reached[i, j] = True  # the start is free by construction
+    while True:
+        grown = reached.copy()
+        grown[1:, :] |= reached[:-1, :]
+        grown[:-1, :] |= reached[1:, :]
+        grown[:, 1:] |= reached[:, :-1]
+        grown[:, :-1] |= reached[:, 1:]
+        grown &= free
+        grown[i, j] = True
+        if (grown & near).any():
+            return True
+        if np.array_equal(grown, reached):
+            return False
+        reached = grown

@@ -1,0 +1,165 @@
+"""The benchmark: serial, local-parallel and Dask suites agree; the CLI runs end to end.
+
+Timings are printed by the benchmark, never asserted here.
+"""
+
+import json
+
+import pytest
+
+from mmdrake import bench
+from mmdrake.cli import main
+
+SEEDS = range(3)
+KS = (0, 1)
+VARIANTS = {"default": {}, "short": {"duration": 1.0}}
+
+
+@pytest.fixture(scope="module")
+def serial():
+    return bench.run_suite(SEEDS, KS, ("mixed", "floor"), VARIANTS, workers=1)
+
+
+def test_suite_order_variants_and_k0_shared(serial):
+    keys = [(o["variant"], o["family"], o["k"], o["seed"]) for o in serial]
+    assert keys == [t.key() for t in bench.make_tasks(SEEDS, KS, ("mixed", "floor"),
+                                                      VARIANTS)]
+    by = {(o["variant"], o["family"], o["k"], o["seed"]): o for o in serial}
+    for s in SEEDS:
+        # K = 0 is run once and reported under each family, with its own name.
+        a, b = by["default", "mixed", 0, s], by["default", "floor", 0, s]
+        assert {**a, "family": "", "scene": ""} == {**b, "family": "", "scene": ""}
+        assert b["scene"] == f"scene_floor_s{s}_k0"
+        assert a["status"] == "reached" and a["ratio"] > 1.0
+        # The variant's override applies: a 1 s run cannot reach a goal 2-5 m away.
+        short = by["short", "mixed", 1, s]
+        assert short["status"] == "timeout" and short["simulated_s"] <= 1.0 + 1e-9
+
+
+def test_parallel_runs_match_serial_scene_for_scene(serial):
+    parallel = bench.run_suite(SEEDS, KS, ("mixed", "floor"), VARIANTS, workers=2)
+    assert bench.comparable(parallel) == bench.comparable(serial)
+
+
+def test_dask_cluster_matches_serial(serial):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        out = bench.run_suite(SEEDS, KS, ("mixed", "floor"), VARIANTS,
+                              scheduler=cluster.scheduler_address)
+    assert bench.comparable(out) == bench.comparable(serial)
+
+
+def test_classify_and_summarize():
+    assert bench.classify("reached", False) is None
+    assert bench.classify("stuck", True) == "stuck"
+    assert bench.classify("stuck", False) == "unreachable"
+    assert bench.classify("timeout", True) == "timeout"
+
+    def run(status, reachable=True, clearance=0.2, ratio=None):
+        return {"variant": "v", "family": "mixed", "k": 3, "status": status,
+                "reachable": reachable,
+                "failure": bench.classify(status, reachable), "collided": clearance < 0,
+                "ratio": ratio, "min_clearance": clearance, "wall_time": 0.1}
+
+    rows = bench.summarize([run("reached", ratio=2.0), run("reached", ratio=4.0,
+                                                           clearance=-0.01),
+                            run("stuck"), run("timeout"), run("stuck", reachable=False)])
+    (r,) = rows
+    assert (r["scenes"], r["reached"], r["collisions"], r["stuck"], r["timeout"],
+            r["unreachable"]) == (5, 2, 1, 1, 1, 1)
+    assert r["reach_rate"] == 0.4 and r["median_time_ratio"] == 3.0
+    assert r["reachable_scenes"] == 4 and r["reach_rate_reachable"] == 0.5
+    assert r["min_clearance"] == -0.01
+
+
+def test_bench_quick_cli_end_to_end(tmp_path, capsys):
+    out = tmp_path / "bench"
+    assert main(["bench", "--quick", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    print(printed)  # the numbers, for the CI log
+    report = json.loads((out / "report.json").read_text())
+    assert (out / "REPORT.md").read_text().startswith("# mmdrake benchmark report")
+    assert (out / "step_cost.png").stat().st_size > 0
+    assert report["machine"]["versions"]["drake"] and report["machine"]["date"]
+    steps = {r["obstacles"]: r for r in report["step_cost"]}
+    assert sorted(steps) == [0, 1, 10, 100]
+    # Obstacles out of the influence radius never show up in the query.
+    assert steps[0]["pairs_in_range"] == 0
+    assert steps[1]["pairs_in_range"] >= 1
+    assert steps[1]["pairs_in_range"] == steps[10]["pairs_in_range"] \
+        == steps[100]["pairs_in_range"]
+    assert len(report["sim_speed"]) == 4
+    assert all(r["status"] == "reached" for r in report["sim_speed"])
+    assert all(r["html_bytes"] > 1e6 for r in report["sim_speed"])
+    rows = report["suite"]["summary"]
+    assert [r["k"] for r in rows] == [0, 1, 3, 5]
+    assert sum(r["scenes"] for r in rows) == len(report["suite"]["outcomes"]) == 16
+    for o in report["suite"]["outcomes"]:
+        assert (o["failure"] is None) == (o["status"] == "reached")
+    assert {t["target"] for t in report["targets"]} and "target:" in printed
+
+
+def test_write_scene_cli(tmp_path, capsys):
+    path = tmp_path / "scene.yaml"
+    assert main(["bench", "--write-scene", "5", "3", str(path), "--families", "spheres"]) \
+        == 0
+    assert "scene_spheres_s5_k3" in capsys.readouterr().out
+    assert "!Sphere" in path.read_text()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--write-scene", "x", "1", "p.yaml"], "expected an integer"),
+    (["--write-scene", "1", "60", "p.yaml"], "obstacle count K"),
+    (["--only", "suite", "--variant", "nameonly"], "--variant needs NAME="),
+    (["--only", "suite", "--variant", "v=[1, 2]"], "must be a mapping"),
+    (["--only", "suite", "--variant", "v={controller: {gian: 1}}"], "controller.gian"),
+    (["--only", "suite", "--k", "51"], "at most 50"),
+    (["--only", "suite", "--out", "/proc/no/such"], "cannot write the report"),
+])
+def test_bad_input_one_line_error(argv, message, capsys, tmp_path):
+    code = main(["bench", "--out", str(tmp_path / "out"), *argv])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert message in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("argv", [["--scenes", "0"], ["--workers", "-1"], ["--k", "a"]])
+def test_bad_numbers_rejected_by_the_parser(argv, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["bench", *argv])
+    assert e.value.code == 2
+    assert "Traceback" not in capsys.readouterr().err
+
+
+def test_unreachable_scheduler_is_one_line(capsys, tmp_path, monkeypatch):
+    monkeypatch.setattr(bench, "CONNECT_TIMEOUT", "1s")
+    code = main(["bench", "--only", "suite", "--scenes", "1", "--k", "0",
+                 "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 2 and "cannot connect to the Dask scheduler" in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_a_crashed_run_is_one_bench_error():
+    import concurrent.futures as cf
+
+    future = cf.Future()
+    future.set_exception(MemoryError("worker ran out of memory\nsecond line"))
+    task = bench.SceneTask(4, 3, "floor", "paper")
+    with pytest.raises(bench.BenchError, match=r"scene_floor_s4_k3 \(paper\) failed on "
+                       r"here: MemoryError: worker ran out of memory$"):
+        bench._result(future, task, "here")
+
+
+def test_step_cost_runs_each_variant_on_the_same_layout():
+    # A 10 cm influence radius leaves the near obstacle (12 cm from the base) out of
+    # range: the query returns nothing and the step applies no repulsion.
+    rows = bench.step_cost((1,), rounds=1, batch=5, variants={
+        "default": {}, "short": {"controller": {"avoid_obstacles": {"influence": 0.1,
+                                                                    "margin": 0.02}}}})
+    by = {r["variant"]: r for r in rows}
+    assert by["default"]["pairs_in_range"] >= 1 and by["short"]["pairs_in_range"] == 0
+    assert by["default"]["wrenches"] > by["short"]["wrenches"]
+    assert all(r["samples"] == 5 and r["step_median_s"] > 0 for r in rows)

@@ -1,0 +1,141 @@
+"""The seeded scene generator: deterministic, well-placed, replayable by `mmdrake run`."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from mmdrake import scenes
+from mmdrake.cli import main
+from mmdrake.diagram import build_diagram
+from mmdrake.robot import BASE_RADIUS
+from mmdrake.scenario import ScenarioError, load_scenario, point_in_obstacle
+
+SEEDS = range(60)
+
+
+def _obstacle(ob: dict):
+    return scenes._obstacle_object(ob)
+
+
+def test_same_seed_same_scene_and_different_seeds_differ():
+    for family in scenes.FAMILIES:
+        a = scenes.scene_data(7, 5, family)
+        assert a == scenes.scene_data(7, 5, family)
+        assert a != scenes.scene_data(8, 5, family)
+    goals = {tuple(scenes.scene_data(s, 0)["goal"]) for s in SEEDS}
+    assert len(goals) == len(SEEDS)
+
+
+def test_start_and_goal_shared_across_k_and_families_and_obstacles_nested():
+    for seed in range(10):
+        ref = scenes.scene_data(seed, 0)
+        for family in scenes.FAMILIES:
+            k5 = scenes.scene_data(seed, 5, family)
+            assert k5["start"] == ref["start"] and k5["goal"] == ref["goal"]
+            k1 = scenes.scene_data(seed, 1, family)
+            assert k5["obstacles"][:1] == k1["obstacles"]
+            assert len(k5["obstacles"]) == 5
+
+
+@pytest.mark.parametrize("family", scenes.FAMILIES)
+def test_scene_bounds_and_nothing_over_the_start_or_the_goal(family):
+    for seed in SEEDS:
+        d = scenes.scene_data(seed, 5, family)
+        start = np.array([d["start"]["base_x"], d["start"]["base_y"]])
+        goal = np.array(d["goal"])
+        assert 2.0 <= np.linalg.norm(goal[:2] - start) <= 5.0
+        assert 0.4 <= goal[2] <= 0.9
+        assert np.all((goal[:2] > 0) & (goal[:2] < scenes.ROOM))
+        for ob in d["obstacles"]:
+            shape, pos = ob["shape"], ob["position"]
+            kind = shape["__tag__"]
+            if family == "spheres":
+                assert kind == "Sphere"
+            if family == "floor":
+                assert kind in ("Box", "Cylinder")
+            if kind == "Box":
+                assert all(0.2 <= v <= 0.5 for v in shape["size"][:2])
+                assert math.isclose(pos[2], shape["size"][2] / 2, abs_tol=1e-4)
+            else:
+                assert 0.1 <= shape["radius"] <= 0.25
+            if kind == "Cylinder":
+                assert math.isclose(pos[2], shape["length"] / 2, abs_tol=1e-4)
+            solid = _obstacle(ob)
+            # Not over the goal, with a margin.
+            assert not point_in_obstacle(goal, solid, margin=0.1)
+            # Not over the start footprint: no point of the base disc is inside.
+            for a in np.linspace(0, 2 * np.pi, 24, endpoint=False):
+                for r in (0.0, BASE_RADIUS / 2, BASE_RADIUS + 0.1):
+                    p = [start[0] + r * np.cos(a), start[1] + r * np.sin(a), pos[2]]
+                    assert not point_in_obstacle(p, solid)
+
+
+def test_scenes_build_with_a_free_start():
+    # build_diagram raises ScenarioError if the robot touches an obstacle at the start.
+    for seed in range(8):
+        for family in scenes.FAMILIES:
+            built = build_diagram(scenes.make_scene(seed, 5, family))
+            assert len(built.obstacle_names) == 5
+
+
+def test_write_scene_replays_with_mmdrake_run(tmp_path, capsys):
+    path = scenes.write_scene(tmp_path / "s.yaml", 3, 2, "floor")
+    loaded = load_scenario(path)
+    expected = scenes.make_scene(3, 2, "floor")
+    assert dataclasses.asdict(loaded) == dataclasses.asdict(expected)
+    assert main(["run", str(path), "--duration", "0.5", "--out", str(tmp_path)]) == 0
+    assert "scene_floor_s3_k2" in capsys.readouterr().out
+
+
+def test_overrides_reach_the_scenario_and_bad_overrides_are_named():
+    gain = {"controller": {"avoid_obstacles": {"gain": 6.0}}}
+    s = scenes.make_scene(1, 1, overrides=gain)
+    assert s.controller.avoid_obstacles.gain == 6.0
+    assert s.controller.avoid_obstacles.influence == 0.3  # the rest kept
+    with pytest.raises(ScenarioError, match="controller.avoid_obstacles.gian"):
+        scenes.make_scene(1, 1, overrides={"controller": {"avoid_obstacles": {"gian": 1}}})
+
+
+@pytest.mark.parametrize("args", [(-1, 1, "mixed"), (1, -2, "mixed"), (1, 1, "trees"),
+                                  (1.5, 1, "mixed"), (1, 99, "mixed")])
+def test_bad_scene_arguments(args):
+    with pytest.raises(ValueError):
+        scenes.scene_data(*args)
+
+
+def test_base_reachable_open_and_walled_in():
+    d = scenes.scene_data(4, 0)
+    assert scenes.base_reachable(d)
+    gx, gy, _ = d["goal"]
+    # A ring of floor boxes around the goal, 1.5 m out: the base cannot get in reach.
+    ring = []
+    for i, a in enumerate(np.linspace(0, 2 * np.pi, 40, endpoint=False)):
+        ring.append({"name": f"w{i}", "shape": {"__tag__": "Box", "size": [0.3, 0.3, 1.0]},
+                     "position": [gx + 1.5 * np.cos(a), gy + 1.5 * np.sin(a), 0.5]})
+    assert not scenes.base_reachable({**d, "obstacles": ring})
+    # The same ring of spheres floating above the base does not block it.
+    high = [{**ob, "shape": {"__tag__": "Sphere", "radius": 0.15},
+             "position": [*ob["position"][:2], 1.2]} for ob in ring]
+    assert scenes.base_reachable({**d, "obstacles": high})
+
+
+def test_time_lower_bound():
+    d = {"start": {"base_x": 1.0, "base_y": 1.0}, "goal": [4.0, 5.0, 0.864]}
+    # 5 m away, the full 0.66 m reach at shoulder height, at 1.22 m/s.
+    assert math.isclose(scenes.time_lower_bound(d), (5.0 - 0.66) / 1.22)
+
+
+def test_goals_below_the_contact_free_height_are_unreachable():
+    from mmdrake.robot import MIN_CONTACT_FREE_GOAL_HEIGHT
+
+    lows = highs = 0
+    for seed in range(60):
+        data = scenes.scene_data(seed, 0)
+        low = data["goal"][2] < MIN_CONTACT_FREE_GOAL_HEIGHT
+        assert scenes.arm_reachable(data) is not low
+        assert scenes.reachable(data) == (not low and scenes.base_reachable(data))
+        lows += low
+        highs += not low
+    assert lows and highs  # the generator draws both (goals from 0.4 m)
