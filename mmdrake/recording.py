@@ -26,6 +26,12 @@ DEFAULT_FPS = 30.0
 GOAL_RGBA = Rgba(0.10, 0.70, 0.25, 0.85)
 TIP_PATH_RGBA = Rgba(0.85, 0.15, 0.15, 1.0)
 BASE_PATH_RGBA = Rgba(0.15, 0.30, 0.85, 1.0)
+# The pilot's lamp above the goal, one colour per state (hidden while nominal).
+PILOT_LAMPS = {"escaping": Rgba(0.95, 0.80, 0.10, 0.95),
+               "following": Rgba(0.95, 0.45, 0.05, 0.95),
+               "gave_up": Rgba(0.85, 0.05, 0.05, 0.95)}
+PILOT_STATE = {"escapes on": "escaping", "follow boundary": "following",
+               "escapes off": None, "gave up": "gave_up"}
 
 
 @contextlib.contextmanager
@@ -89,6 +95,7 @@ class Recorder:
     def finish(self, result) -> str:
         """Stops recording, draws the paths, publishes; returns the HTML."""
         m = self.meshcat
+        add_pilot_events(m, self.built, result.report.get("pilot_events", []))
         m.StopRecording()
         add_paths(m, self.built, result.trajectory)
         m.PublishRecording()
@@ -106,6 +113,26 @@ def add_paths(meshcat: Meshcat, built, trajectory: dict) -> None:
     base = np.column_stack([xy, np.full(len(xy), 0.01)])
     meshcat.SetLine("/paths/end_effector", np.ascontiguousarray(tip.T), 2.0, TIP_PATH_RGBA)
     meshcat.SetLine("/paths/base", np.ascontiguousarray(base.T), 2.0, BASE_PATH_RGBA)
+
+
+def add_pilot_events(meshcat: Meshcat, built, events) -> None:
+    """The pilot's decisions as a lamp above the goal that changes with them in
+    the animation: yellow while escaping (noise, avoid-past), orange while following
+    an obstacle's boundary, red once it gave up, hidden while nominal. Call while
+    the recording is still on, so the changes land at their times."""
+    gx, gy, gz = (float(v) for v in built.scenario.goal)
+    for name, rgba in PILOT_LAMPS.items():
+        path = f"/pilot/{name}"
+        meshcat.SetObject(path, Sphere(0.08), rgba)
+        meshcat.SetTransform(path, RigidTransform([gx, gy, gz + 0.4]))
+        meshcat.SetProperty(path, "visible", False, 0.0)
+    for event in events:
+        if event["action"] not in PILOT_STATE:
+            continue
+        state = PILOT_STATE[event["action"]]
+        for name in PILOT_LAMPS:
+            meshcat.SetProperty(f"/pilot/{name}", "visible", name == state,
+                                float(event["time"]))
 
 
 def shareable(path: str | Path) -> Path:

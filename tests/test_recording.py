@@ -278,3 +278,39 @@ def test_html_plays_offline_in_chromium(recording, tmp_path):
         assert orange_pixels(img) > 30
     changed = np.any(np.abs(images["start"] - images["end"]) > 30, axis=2)
     assert changed.mean() > 0.001, "the robot does not move between start and end"
+
+
+def test_pilot_events_show_in_the_recording(tmp_path):
+    """The pilot's decisions (issue 7) light a lamp above the goal at their times."""
+    from mmdrake.scenario import scenario_from_data
+    from tests.test_escapes import START, TRAPS
+
+    data = {"start": START, "duration": 40.0, **TRAPS["pocket"]}
+    path = tmp_path / "pocket.html"
+    result, _ = record(scenario_from_data(data, "pocket"), path)
+    events = {e["action"]: e["time"] for e in result.report["pilot_events"]}
+    assert {"escapes on", "follow boundary"} <= set(events)
+    browser = Browser(chromium())
+    try:
+        browser.open_page()
+        browser.send("Page.navigate", {"url": path.resolve().as_uri()})
+        browser.wait_event("Page.loadEventFired")
+        deadline = time.monotonic() + 30
+        while not browser.evaluate("typeof viewer !== 'undefined' && "
+                                   "viewer.animator.duration > 0"):
+            assert time.monotonic() < deadline, "the animation never loaded"
+            browser.pump(0.1)
+        browser.evaluate("viewer.animator.pause()")
+        lamps = "['escaping', 'following', 'gave_up'].map(n => " \
+                "viewer.scene_tree.find(['pilot', n]).object.visible)"
+        seen = {}
+        for name, t in (("before", events["escapes on"] - 1.0),
+                        ("escaping", events["escapes on"] + 0.5),
+                        ("following", events["follow boundary"] + 0.5)):
+            browser.evaluate(f"viewer.animator.seek({t})")
+            browser.pump(0.3)
+            seen[name] = browser.evaluate(lamps)
+    finally:
+        browser.close()
+    assert seen == {"before": [False, False, False], "escaping": [True, False, False],
+                    "following": [False, True, False]}
