@@ -228,9 +228,6 @@ def _write_outputs(paths: dict[str, Path], result, html: str | None, args,
                 warnings.append("diagram.svg skipped: Graphviz 'dot' is not installed "
                                 "(bash scripts/setup-system.sh run, or apt-get install "
                                 "graphviz)")
-    from mmdrake.recording import shareable
-    for path in written.values():
-        shareable(path)
     return written
 
 

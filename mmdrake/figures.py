@@ -35,7 +35,6 @@ from matplotlib.patches import Polygon, Rectangle  # noqa: E402
 from pydrake.geometry import Box, Capsule, Cylinder, Ellipsoid, Role, Sphere  # noqa: E402
 
 from mmdrake.outputs import atomic_path, write_text  # noqa: E402
-from mmdrake.recording import shareable  # noqa: E402
 from mmdrake.robot import BASE_RADIUS, RATES  # noqa: E402
 
 DPI = 100
@@ -435,7 +434,7 @@ def save_png(fig, path: str | Path) -> Path:
             render_png(fig, tmp)
     finally:
         plt.close(fig)
-    return shareable(path)
+    return Path(path)
 
 
 FIGURES = {"top_view": top_view, "front_view": front_view,
@@ -544,4 +543,4 @@ def diagram_svg(built) -> str:
 
 def save_diagram_svg(built, path: str | Path) -> Path:
     """Writes the diagram SVG atomically."""
-    return shareable(write_text(path, diagram_svg(built)))
+    return write_text(path, diagram_svg(built))

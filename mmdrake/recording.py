@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import os
 from pathlib import Path
 
 import numpy as np
@@ -135,19 +134,9 @@ def add_pilot_events(meshcat: Meshcat, built, events) -> None:
                                 float(event["time"]))
 
 
-def shareable(path: str | Path) -> Path:
-    """Gives a written output the usual mode (0666 less the umask): the temporary
-    files that atomic writes rename into place are created private (0600)."""
-    umask = os.umask(0)
-    os.umask(umask)
-    with contextlib.suppress(OSError):
-        os.chmod(path, 0o666 & ~umask)
-    return Path(path)
-
-
 def write_html(path: str | Path, html: str) -> Path:
     """Writes the recording atomically (temp file, then rename)."""
-    return shareable(write_text(path, html))
+    return write_text(path, html)
 
 
 def record(scenario, path: str | Path | None = None, *, fps: float = DEFAULT_FPS,

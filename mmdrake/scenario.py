@@ -377,7 +377,7 @@ def scenario_from_data(raw, source: str = "<scenario>", *, default_name: str = "
     _check(raw, Scenario, "", source)
     try:
         if text is None:
-            text = _dump_tagged(raw)
+            text = dump_tagged(raw)
         scenario = yaml_load_typed(schema=Scenario, data=text, defaults=Scenario())
     except (RuntimeError, ValueError, TypeError) as e:
         raise ScenarioError(source, "", str(e).splitlines()[0]) from None
@@ -392,12 +392,17 @@ class _Tagged(dict):
 
 
 class _TaggedDumper(yaml.SafeDumper):
-    """Writes `_Tagged` mappings as `!Tag {...}`."""
+    """Writes `_Tagged` mappings as `!Tag {...}` and numeric lists in flow style."""
 
 
 _TaggedDumper.add_representer(
     _Tagged, lambda d, m: d.represent_mapping(
-        "!" + m["__tag__"], {k: v for k, v in m.items() if k != "__tag__"}))
+        "!" + m["__tag__"], {k: v for k, v in m.items() if k != "__tag__"},
+        flow_style=True))
+_TaggedDumper.add_representer(
+    list, lambda d, v: d.represent_sequence(
+        "tag:yaml.org,2002:seq", v,
+        flow_style=all(isinstance(x, (int, float)) for x in v)))
 
 
 def _retag(raw):
@@ -409,9 +414,10 @@ def _retag(raw):
     return raw
 
 
-def _dump_tagged(raw) -> str:
-    """Inverse of the tagged loading, for data built in Python."""
-    return yaml.dump(_retag(raw), Dumper=_TaggedDumper)
+def dump_tagged(raw, *, sort_keys: bool = True) -> str:
+    """Scenario data (shapes tagged with "__tag__") as YAML that `load_scenario`
+    reads back: the inverse of the tagged loading, for data built in Python."""
+    return yaml.dump(_retag(raw), Dumper=_TaggedDumper, sort_keys=sort_keys)
 
 
 def _require(ok: bool, source: str, path: str, problem: str):

@@ -33,7 +33,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from mmdrake import scenario as sc
 from mmdrake.outputs import write_text
@@ -222,42 +221,10 @@ def make_scene(seed: int, k: int, family: str = "mixed",
     return sc.scenario_from_data(data, source=scene_name(seed, k, family))
 
 
-class _Tagged(dict):
-    """A mapping written as `!Tag {...}`."""
-
-
-class _Dumper(yaml.SafeDumper):
-    """Writes tagged shapes and short numeric lists in flow style."""
-
-
-def _represent_tagged(dumper, data):
-    return dumper.represent_mapping("!" + data["__tag__"],
-                                    {k: v for k, v in data.items() if k != "__tag__"},
-                                    flow_style=True)
-
-
-def _represent_list(dumper, data):
-    flow = all(isinstance(v, (int, float)) for v in data)
-    return dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=flow)
-
-
-_Dumper.add_representer(_Tagged, _represent_tagged)
-_Dumper.add_representer(list, _represent_list)
-
-
-def _tag(raw):
-    if isinstance(raw, dict):
-        out = {k: _tag(v) for k, v in raw.items()}
-        return _Tagged(out) if "__tag__" in raw else out
-    if isinstance(raw, list):
-        return [_tag(v) for v in raw]
-    return raw
-
-
 def scene_yaml(data: dict) -> str:
     """Scenario data as a YAML file `mmdrake run` loads (shapes as `!Tag {...}`)."""
     head = f"# {data.get('description', '')}\n# replay: mmdrake run <this file>\n"
-    return head + yaml.dump(_tag(data), Dumper=_Dumper, sort_keys=False)
+    return head + sc.dump_tagged(data, sort_keys=False)
 
 
 def write_scene(path: str | Path, seed: int, k: int, family: str = "mixed",
