@@ -401,6 +401,7 @@ def run_scene(task: SceneTask) -> dict:
         result = run_scenario(scenario, source=data["name"])
     except (ScenarioError, RuntimeError, ValueError) as e:
         out.update(status="error", error=str(e).splitlines()[0], collided=False,
+                   self_contact=False, min_self_clearance=None,
                    failure="error", detail=None, method=None, time_to_goal=None,
                    ratio=None, min_clearance=None, closest=None, final_error=None,
                    simulated_s=None, steps=0, path=[],
@@ -414,9 +415,12 @@ def run_scene(task: SceneTask) -> dict:
         if len(xy) else np.zeros(0, dtype=int)
     ttg = r["time_to_goal"]
     clearance = r["min_clearance"]
+    self_clearance = r["min_self_clearance"]
     out.update(
         status=r["status"], failure=classify(r["status"], reachable),
         collided=clearance is not None and clearance < 0.0,
+        self_contact=self_clearance is not None and self_clearance < 0.0,
+        min_self_clearance=self_clearance,
         time_to_goal=ttg, ratio=ttg / lower if ttg is not None and lower > 0 else None,
         min_clearance=clearance, closest=r["min_clearance_between"],
         detail=r.get("failure"), method=r.get("method"),
@@ -556,6 +560,8 @@ def summarize(outcomes: list[dict]) -> list[dict]:
         reached = [o for o in runs if o["status"] == "reached"]
         ratios = [o["ratio"] for o in reached if o["ratio"] is not None]
         clear = [o["min_clearance"] for o in runs if o["min_clearance"] is not None]
+        self_clear = [o["min_self_clearance"] for o in runs
+                      if o.get("min_self_clearance") is not None]
         fail = [o["failure"] for o in runs]
         possible = [o for o in runs if o["reachable"]]
         rows.append({
@@ -564,12 +570,15 @@ def summarize(outcomes: list[dict]) -> list[dict]:
             "reachable_scenes": len(possible),
             "reach_rate_reachable": (sum(o["status"] == "reached" for o in possible)
                                      / len(possible)) if possible else None,
-            "success": sum(not o["collided"] for o in reached),
+            "success": sum(not (o["collided"] or o.get("self_contact"))
+                           for o in reached),
             "collisions": sum(o["collided"] for o in runs),
+            "self_contacts": sum(bool(o.get("self_contact")) for o in runs),
             "stuck": fail.count("stuck"), "timeout": fail.count("timeout"),
             "unreachable": fail.count("unreachable"), "errors": fail.count("error"),
             "median_time_ratio": statistics.median(ratios) if ratios else None,
             "min_clearance": min(clear) if clear else None,
+            "min_self_clearance": min(self_clear) if self_clear else None,
             "median_wall_s": statistics.median(o["wall_time"] for o in runs),
         })
     return rows
@@ -748,6 +757,9 @@ def targets(report: dict) -> list[dict]:
         col = sum(r["collisions"] for r in rows)
         out.append({"target": "success suite: zero collisions for every K",
                     "measured": f"{col} collisions", "met": col == 0})
+        own = sum(r["self_contacts"] for r in rows)
+        out.append({"target": "success suite: zero self-contacts (issue 7)",
+                    "measured": f"{own} self-contacts", "met": own == 0})
         reached = sum(r["reached"] for r in rows)
         total = sum(r["scenes"] for r in rows)
         out.append({"target": "success suite: reach rate as high as possible, "
@@ -873,23 +885,26 @@ def markdown(report: dict, plots: dict | None = None) -> str:
                   "arm reaches without touching the base, or no collision-free base "
                   "path to within reach of the goal), stuck (a local minimum: no "
                   "progress for the stuck time, or the pilot gave up), timeout. "
-                  "Collision: min clearance < 0.", ""]
+                  "Collision: min clearance to an obstacle < 0; self-contact: min "
+                  "clearance between the robot's own non-adjacent parts < 0.", ""]
         lines += _table(
             ["variant", "family", "K", "scenes", "reached", "reach rate",
-             "reach rate of reachable", "success (reached, no collision)", "collisions",
-             "stuck", "timeout", "unreachable", "errors", "median T/T_lb",
-             "min clearance (m)"],
+             "reach rate of reachable", "success (reached, no contact)", "collisions",
+             "self-contacts", "stuck", "timeout", "unreachable", "errors",
+             "median T/T_lb", "min clearance (m)", "min self-clearance (m)"],
             [[r["variant"], r["family"], r["k"], r["scenes"], r["reached"],
               f"{100 * r['reach_rate']:.0f}%",
               _f(None if r["reach_rate_reachable"] is None
                  else 100 * r["reach_rate_reachable"], ".0f") + "%",
-              r["success"], r["collisions"], r["stuck"],
+              r["success"], r["collisions"], r["self_contacts"], r["stuck"],
               r["timeout"], r["unreachable"], r["errors"],
-              _f(r["median_time_ratio"], ".2f"), _f(r["min_clearance"], ".3f")]
+              _f(r["median_time_ratio"], ".2f"), _f(r["min_clearance"], ".3f"),
+              _f(r["min_self_clearance"], ".3f")]
              for r in suite["summary"]])
         if "failures" in plots:
             lines += ["", f"![failed scenes]({plots['failures']})"]
-        failed = [o for o in suite["outcomes"] if o["failure"] or o["collided"]]
+        failed = [o for o in suite["outcomes"]
+                  if o["failure"] or o["collided"] or o.get("self_contact")]
         if failed:
             lines += ["", f"### Failed or colliding runs ({len(failed)})", "",
                       "Replay one: `mmdrake bench --write-scene SEED K scene.yaml "

@@ -56,14 +56,15 @@ def test_classify_and_summarize():
     assert bench.classify("stuck", False) == "unreachable"
     assert bench.classify("timeout", True) == "timeout"
 
-    def run(status, reachable=True, clearance=0.2, ratio=None):
+    def run(status, reachable=True, clearance=0.2, ratio=None, self_clearance=0.05):
         return {"variant": "v", "family": "mixed", "k": 3, "status": status,
-                "reachable": reachable,
+                "reachable": reachable, "self_contact": self_clearance < 0,
+                "min_self_clearance": self_clearance,
                 "failure": bench.classify(status, reachable), "collided": clearance < 0,
                 "ratio": ratio, "min_clearance": clearance, "wall_time": 0.1}
 
-    rows = bench.summarize([run("reached", ratio=2.0), run("reached", ratio=4.0,
-                                                           clearance=-0.01),
+    rows = bench.summarize([run("reached", ratio=2.0, self_clearance=-0.002),
+                            run("reached", ratio=4.0, clearance=-0.01),
                             run("stuck"), run("timeout"), run("stuck", reachable=False)])
     (r,) = rows
     assert (r["scenes"], r["reached"], r["collisions"], r["stuck"], r["timeout"],
@@ -71,6 +72,8 @@ def test_classify_and_summarize():
     assert r["reach_rate"] == 0.4 and r["median_time_ratio"] == 3.0
     assert r["reachable_scenes"] == 4 and r["reach_rate_reachable"] == 0.5
     assert r["min_clearance"] == -0.01
+    assert r["self_contacts"] == 1 and r["min_self_clearance"] == -0.002
+    assert r["success"] == 0  # both reached runs touched something
 
 
 def test_bench_quick_cli_end_to_end(tmp_path, capsys):
