@@ -753,19 +753,36 @@ def targets(report: dict) -> list[dict]:
                               "no recording",
                     "measured": f"{worst:.0f}x (slowest scenario)", "met": worst >= 100})
     rows = report.get("suite", {}).get("summary", [])
-    if rows:
-        col = sum(r["collisions"] for r in rows)
-        out.append({"target": "success suite: zero collisions for every K",
+    for variant in dict.fromkeys(r["variant"] for r in rows):
+        mine = [r for r in rows if r["variant"] == variant]
+        tag = f" [{variant}]" if len(rows) != len(mine) else ""
+        col = sum(r["collisions"] for r in mine)
+        out.append({"target": f"success suite: zero collisions for every K{tag}",
                     "measured": f"{col} collisions", "met": col == 0})
-        own = sum(r["self_contacts"] for r in rows)
-        out.append({"target": "success suite: zero self-contacts (issue 7)",
+        own = sum(r["self_contacts"] for r in mine)
+        out.append({"target": f"success suite: zero self-contacts (issue 7){tag}",
                     "measured": f"{own} self-contacts", "met": own == 0})
-        reached = sum(r["reached"] for r in rows)
-        total = sum(r["scenes"] for r in rows)
-        out.append({"target": "success suite: reach rate as high as possible, "
-                              "every failure classified",
+        for k, goal in ((3, 0.98), (5, 0.95)):
+            cells = [r for r in mine if r["k"] == k and r["reachable_scenes"]]
+            if cells:
+                hit = sum(r["reach_rate_reachable"] * r["reachable_scenes"] for r in cells)
+                n = sum(r["reachable_scenes"] for r in cells)
+                out.append({"target": f"reach rate at K = {k} >= {goal:.0%} of reachable "
+                                      f"scenes (issue 7){tag}",
+                            "measured": f"{hit / n:.1%} of {n}", "met": hit / n >= goal})
+        ratios = [r["median_time_ratio"] for r in mine
+                  if r["k"] == 3 and r["median_time_ratio"] is not None]
+        if ratios:
+            worst = max(ratios)
+            out.append({"target": f"median time to goal at K = 3 within 1.6x of its "
+                                  f"lower bound (issue 7){tag}",
+                        "measured": f"{worst:.2f}x", "met": worst <= 1.6})
+        reached = sum(r["reached"] for r in mine)
+        total = sum(r["scenes"] for r in mine)
+        out.append({"target": f"success suite: reach rate as high as possible, "
+                              f"every failure classified{tag}",
                     "measured": f"{reached}/{total} reached; "
-                                f"{sum(r['errors'] for r in rows)} unclassified errors",
+                                f"{sum(r['errors'] for r in mine)} unclassified errors",
                     "met": None})
     return out
 
