@@ -80,7 +80,7 @@ def test_each_escape_turns_a_trap_from_stuck_to_reached(trap, escape):
     assert after.report["min_clearance"] > 0.0
 
 
-@pytest.mark.parametrize("trap", ["wall", "behind_box"])
+@pytest.mark.parametrize("trap", ["wall", "pocket", "behind_box"])
 def test_the_defaults_get_out_of_the_named_traps(trap):
     paper = run_trap(trap, {"method": "paper"})
     default = run_trap(trap, {})
