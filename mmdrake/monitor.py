@@ -38,7 +38,8 @@ class RunMonitor(LeafSystem):
     Status `stuck` is decided here from the progress window, or, when a pilot runs,
     by the pilot (its `failed` input): the pilot escapes before it gives up.
     Self-clearance is the smallest distance between the robot's own non-adjacent
-    shapes (robot.SELF_PAIRS), exact below REPORT_RADIUS at the sampled steps.
+    shapes (robot.SELF_PAIRS): exact at every step below schemas.SELF_RANGE, sampled
+    every COARSE_PERIOD above it (the logged row is inf there).
     """
 
     def __init__(self, robot: RobotModel, robot_geometries: dict,
@@ -96,6 +97,8 @@ class RunMonitor(LeafSystem):
         prox = self._ports["proximity"].Eval(context)
         self.rows["self_clearance"].append(self._self_clearance(prox))
         if not self._obstacles:
+            if self._step % self._coarse_every == 0:
+                self._coarse_clearance(context)
             return np.inf
         for d, part, obstacle in zip(prox.distance, prox.part, prox.obstacle,
                                      strict=True):
@@ -115,6 +118,11 @@ class RunMonitor(LeafSystem):
         best = REPORT_RADIUS
         for pair in query.ComputeSignedDistancePairwiseClosestPoints(REPORT_RADIUS):
             a, b = pair.id_A, pair.id_B
+            if a in self._robot_ids and b in self._robot_ids:
+                if pair.distance < self.self_closest[0]:
+                    self.self_closest = (pair.distance, self._geometry_names[a],
+                                         self._geometry_names[b])
+                continue
             if ((a in self._obstacles and b in self._robot_ids)
                     or (b in self._obstacles and a in self._robot_ids)):
                 best = min(best, pair.distance)

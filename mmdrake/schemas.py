@@ -154,6 +154,13 @@ class RepulsionProfile:
         return self.gain
 
 
+# Self pairs farther apart than this are dropped from Proximity: several (the elbow
+# and the turret, the upper arm and the base) sit 0.1-0.3 m apart in most poses,
+# and nothing acts on them there (the self-avoidance threshold is 0.03 m, the
+# velocity damper allows 0.27 m/s of closing at 0.1 m).
+SELF_RANGE = 0.1  # m
+
+
 class Proximity:
     """Robot-obstacle and robot-self pairs within range, from one signed-distance query.
 
@@ -162,7 +169,7 @@ class Proximity:
     frame, and the unit normal pointing away from the obstacle (world frame).
     Self pairs (the robot's own non-adjacent pairs the model allows, see
     robot.SELF_PAIRS): distance, both ids and names, both closest points, and the
-    normal pointing from B to A.
+    normal pointing from B to A; only those closer than SELF_RANGE.
     """
 
     __slots__ = ("distance", "robot_id", "part", "obstacle_id", "obstacle", "p_GC",
@@ -296,6 +303,8 @@ class AvoidStaticObstacles(LeafSystem):
             elif b in obstacles and a in parts:
                 robot_id, obstacle_id, p_GC, n = a, b, pair.p_ACa, pair.nhat_BA_W
             elif a in parts and b in parts:
+                if pair.distance >= SELF_RANGE:
+                    continue
                 prox.self_distance.append(pair.distance)
                 prox.self_ids.append((a, b))
                 prox.self_parts.append((parts[a], parts[b]))
