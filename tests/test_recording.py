@@ -161,6 +161,18 @@ def chromium() -> str:
     return exe
 
 
+def load_recording(browser: Browser, path: Path) -> None:
+    """Opens the HTML file and waits until its animation is loaded."""
+    browser.open_page()
+    browser.send("Page.navigate", {"url": path.resolve().as_uri()})
+    browser.wait_event("Page.loadEventFired")
+    deadline = time.monotonic() + 30
+    while not browser.evaluate("typeof viewer !== 'undefined' && "
+                               "viewer.animator.duration > 0"):
+        assert time.monotonic() < deadline, "the animation never loaded"
+        browser.pump(0.1)
+
+
 def png_pixels(data: bytes) -> np.ndarray:
     from PIL import Image
 
@@ -220,15 +232,8 @@ def test_html_plays_offline_in_chromium(recording, tmp_path):
     shots.mkdir(parents=True, exist_ok=True)
     browser = Browser(chromium())
     try:
-        browser.open_page()
         start = time.monotonic()
-        browser.send("Page.navigate", {"url": path.resolve().as_uri()})
-        browser.wait_event("Page.loadEventFired")
-        deadline = time.monotonic() + 30
-        while not browser.evaluate("typeof viewer !== 'undefined' && "
-                                   "viewer.animator.duration > 0"):
-            assert time.monotonic() < deadline, "the animation never loaded"
-            browser.pump(0.1)
+        load_recording(browser, path)
         load_time = time.monotonic() - start
         duration = browser.evaluate("viewer.animator.duration")
         t1 = browser.evaluate("viewer.animator.time")
@@ -292,14 +297,7 @@ def test_pilot_events_show_in_the_recording(tmp_path):
     assert {"escapes on", "follow boundary"} <= set(events)
     browser = Browser(chromium())
     try:
-        browser.open_page()
-        browser.send("Page.navigate", {"url": path.resolve().as_uri()})
-        browser.wait_event("Page.loadEventFired")
-        deadline = time.monotonic() + 30
-        while not browser.evaluate("typeof viewer !== 'undefined' && "
-                                   "viewer.animator.duration > 0"):
-            assert time.monotonic() < deadline, "the animation never loaded"
-            browser.pump(0.1)
+        load_recording(browser, path)
         browser.evaluate("viewer.animator.pause()")
         lamps = "['escaping', 'following', 'gave_up'].map(n => " \
                 "viewer.scene_tree.find(['pilot', n]).object.visible)"
