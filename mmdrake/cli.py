@@ -375,13 +375,7 @@ def build_parser() -> argparse.ArgumentParser:
                                 title="commands")
     add_run_parser(sub)
     for name in _SUBCOMMAND_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as e:
-            if e.name != name:
-                raise
-            continue
-        module.register_cli(sub)
+        importlib.import_module(name).register_cli(sub)
     return parser
 
 
