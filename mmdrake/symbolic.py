@@ -712,6 +712,15 @@ def _shape_doc(d: Derived) -> str:
     return f"{rows}" if cols == 1 else f"{rows}x{cols}, row-major"
 
 
+def _unpack_inputs(d, used, template: str) -> list[str]:
+    """One line per used position q[i] and parameter p[i], in `template`'s syntax."""
+    lines = [template.format(name=sym, src=f"q[{i}]")
+             for i, sym in enumerate(d.q) if sym in used]
+    lines += [template.format(name=_c_ident(str(sym)), src=f"p[{i}]")
+              for i, (sym, _) in enumerate(d.params) if sym in used]
+    return lines
+
+
 def to_c(d: Derived, name: str | None = None) -> str:
     """A C99 function `void name(const double q[nq], const double p[np], double
     out[n])`, common subexpressions shared, plus a macro with the model's p values."""
@@ -738,12 +747,7 @@ def to_c(d: Derived, name: str | None = None) -> str:
            "{",
            "    (void)q;",
            "    (void)p;"]
-    for i, s in enumerate(d.q):
-        if s in used:
-            out.append(f"    const double {s} = q[{i}];")
-    for i, (s, _) in enumerate(d.params):
-        if s in used:
-            out.append(f"    const double {_c_ident(str(s))} = p[{i}];")
+    out += _unpack_inputs(d, used, "    const double {name} = {src};")
     for t, e in temps:
         out.append(f"    const double {t} = {sp.ccode(e, standard='C99', order='none')};")
     for i, e in enumerate(reduced):
@@ -793,12 +797,7 @@ def to_python(d: Derived, name: str | None = None) -> str:
              '    """',
              "    if p is None:",
              f"        p = {name.upper()}_P_DEFAULT"]
-    for i, s in enumerate(d.q):
-        if s in used:
-            lines.append(f"    {s} = q[{i}]")
-    for i, (s, _) in enumerate(d.params):
-        if s in used:
-            lines.append(f"    {_c_ident(str(s))} = p[{i}]")
+    lines += _unpack_inputs(d, used, "    {name} = {src}")
     for t, e in temps:
         lines.append(f"    {t} = {sp.pycode(e, fully_qualified_modules=True)}")
     vals = [sp.pycode(e, fully_qualified_modules=True) for e in reduced]
