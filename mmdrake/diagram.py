@@ -36,6 +36,7 @@ from mmdrake.damping import ArtificialDamping, PiecewiseLinear
 from mmdrake.integrator import SynchroDriveIntegrator
 from mmdrake.monitor import RunMonitor
 from mmdrake.move_robot import MoveRobot
+from mmdrake.navigator import BaseMap, Navigator
 from mmdrake.pilot import Pilot, PilotEvent, select_damping
 from mmdrake.robot import RATES, SELF_PAIRS, RobotModel, add_robot
 from mmdrake.schemas import (
@@ -43,6 +44,7 @@ from mmdrake.schemas import (
     AvoidPast,
     AvoidStaticObstacles,
     MoveToGoal,
+    MoveToWaypoint,
     Noise,
     RepulsionProfile,
 )
@@ -194,7 +196,9 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
     # Motor schemas: move-to-goal, avoid-static-obstacle, and any user schemas.
     move_to_goal = builder.AddSystem(MoveToGoal(
         robot, s.goal, gain=cfg.move_to_goal.gain,
-        steer_gain=cfg.move_to_goal.steer_gain, tolerance=s.stop.goal_tolerance))
+        steer_gain=cfg.move_to_goal.steer_gain, tolerance=s.stop.goal_tolerance,
+        standoff=cfg.move_to_goal.standoff,
+        standoff_slack=cfg.move_to_goal.standoff_slack, unwind=cfg.move_to_goal.unwind))
     move_to_goal.set_name("move_to_goal")
     builder.Connect(position, move_to_goal.GetInputPort("position"))
     a = cfg.avoid_obstacles
@@ -220,6 +224,7 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
     # Beyond the paper: joint-limit avoidance; noise and avoid-past (paper 2.3),
     # always on with a gain, or held for the pilot to switch on.
     pilot_on = cfg.pilot.enabled
+    limits = None
     if cfg.joint_limits.gain > 0:
         limits = builder.AddSystem(AvoidJointLimits(
             robot, gain=cfg.joint_limits.gain, margin=cfg.joint_limits.margin))
@@ -252,17 +257,37 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
     pilot = None
     functions = damping_functions(cfg.damping)
     if pilot_on:
-        pilot = builder.AddSystem(Pilot(cfg.pilot, progress=s.stop.stuck_progress))
+        def navigator():
+            waist = robot.q_upper[robot.q_index["waist"]] - cfg.joint_limits.margin
+            return Navigator(BaseMap(s.obstacles, 0.0, max(s.room.size)), s.goal,
+                             waist_limit=waist)
+
+        pilot = builder.AddSystem(Pilot(
+            cfg.pilot, robot, s.goal, progress=s.stop.stuck_progress,
+            navigator=navigator if cfg.pilot.max_routes > 0 else None,
+            waist_margin=cfg.joint_limits.margin))
         pilot.set_name("pilot")
         builder.Connect(move_to_goal.GetOutputPort("goal_distance"),
                         pilot.GetInputPort("goal_distance"))
-        split = builder.AddSystem(Demultiplexer(4))
+        builder.Connect(position, pilot.GetInputPort("position"))
+        waypoint = builder.AddSystem(MoveToWaypoint(
+            robot, steer_gain=cfg.move_to_goal.steer_gain))
+        waypoint.set_name("move_to_waypoint")
+        builder.Connect(position, waypoint.GetInputPort("position"))
+        builder.Connect(pilot.GetOutputPort("waypoint"),
+                        waypoint.GetInputPort("waypoint"))
+        schemas.append(waypoint)
+        split = builder.AddSystem(Demultiplexer(6))
         split.set_name("escape_gains")
         builder.Connect(pilot.GetOutputPort("escape"), split.get_input_port())
         builder.Connect(split.get_output_port(0), noise.GetInputPort("extra_gain"))
         builder.Connect(split.get_output_port(1), past.GetInputPort("extra_gain"))
         builder.Connect(split.get_output_port(2), move_to_goal.GetInputPort("gain_scale"))
         builder.Connect(split.get_output_port(3), avoid.GetInputPort("circulation_scale"))
+        builder.Connect(split.get_output_port(4), avoid.GetInputPort("repulsion_scale"))
+        if limits is not None:
+            builder.Connect(split.get_output_port(4), limits.GetInputPort("gain_scale"))
+        builder.Connect(split.get_output_port(5), move_to_goal.GetInputPort("unwind_scale"))
         if cfg.pilot.choose_damping:
             chosen, reason = select_damping(s)
             functions = chosen or functions

@@ -11,28 +11,46 @@ case of failure." Here:
   success suite over the paper's equal damping and the figure-2 functions, both of
   which reach the goal later (see the README's measurements).
 - `Pilot`, a LeafSystem in the diagram, watches the end effector's progress toward
-  the goal. When it stalls for `patience` seconds it switches the escape schemas on
-  (noise and avoid-past, paper 2.3); if that does not get it going within
-  `follow_after` seconds it follows the obstacles' boundary (the goal's pull cut to
-  `follow_goal_scale`, circulation raised by `follow_circulation`, its sense held:
-  the reactive form of a bug algorithm, which gets out of pockets); it goes back to
-  nominal once progress resumes, and once the escapes have been on for
-  `give_up_after` seconds in all, ends the run as failed instead of letting it run
-  to the time limit.
+  the goal. When it stalls for `patience` seconds with the waist held at its limit
+  and the goal's bearing past it, it has the waist turn the long way round
+  (move-to-goal's unwinding). Within `final_range` of the goal,
+  the stall is the arm's, not the base's: the goal is beside an obstacle or low by
+  the base, and the repulsive fields (obstacles, self, joint limits) balance the
+  goal's constant pull. It then makes a final approach: the fields are scaled by
+  `final_repulsion`, and the velocity damper and the integrator's joint limits,
+  which bound the motion rather than push it, keep the robot off contact. Farther
+  out the base is caught among obstacles: the pilot asks the navigator for a route
+  (`navigator.Navigator`, on the scenario's obstacle map) and hands its waypoints
+  to the move-to-waypoint schema, the goal's pull cut to `route_goal_scale`, until
+  the base is within the arm's reach of the goal (at most `max_routes` routes a
+  run). When there is no route, or the final approach or the route stalls too, it
+  switches the escape schemas on (noise and avoid-past, paper 2.3); if that does
+  not get it going within `follow_after` seconds it follows the obstacles' boundary
+  (the goal's pull cut to `follow_goal_scale`, circulation raised by
+  `follow_circulation`, its sense held: the reactive form of a bug algorithm,
+  which gets out of pockets); it goes back to nominal once progress resumes, and
+  once the escapes have been on for `give_up_after` seconds in all, ends the run as
+  failed instead of letting it run to the time limit.
   Every decision is an event with its time, for the run report and the recording.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
+from collections.abc import Callable
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from mmdrake import scenario as sc
 from mmdrake.damping import PiecewiseLinear
+from mmdrake.navigator import Navigator
+from mmdrake.robot import RobotModel
+from mmdrake.schemas import waist_detour
 
-NOMINAL, ESCAPING, FOLLOWING, FAILED = 0.0, 1.0, 2.0, 3.0
+NOMINAL, ESCAPING, FOLLOWING, FAILED, FINAL, ROUTE, UNWIND = (
+    0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
 
 
 def fast_damping() -> dict[str, PiecewiseLinear]:
@@ -66,29 +84,53 @@ class PilotEvent:
 
 
 class Pilot(LeafSystem):
-    """Watches progress and reconfigures the escape schemas (see module docstring).
+    """Watches progress and reconfigures the schemas (see the module docstring).
 
-    Input  `goal_distance` (1): the end effector's distance to the goal.
-    Output `escape` (4): extra gain for noise, extra gain for avoid-past, scale of
-    the goal's pull, scale of circulation.
+    Inputs `goal_distance` (1), the end effector's distance to the goal, and
+    `position` (nq).
+    Output `escape` (6): extra gain for noise, extra gain for avoid-past, scale of
+    the goal's pull, scale of circulation, scale of the repulsive fields, and the
+    waist's unwinding switch.
+    Output `waypoint` (3): x, y and gain for the move-to-waypoint schema (gain 0
+    except while a route is followed).
     Output `failed` (1): 1 once the pilot has given up.
-    State: stage (nominal, escaping, failed), best distance, time of the best,
-    best distance and time when the escapes went on, and the time spent escaping in
-    all. While escaping, only progress of `resume_progress` counts (noise alone
-    makes small gains); a run that has spent `give_up_after` seconds escaping ends.
+    State (`_S` names the entries): the stage; the best goal distance and its time;
+    the best distance and the time when the escapes went on; the time spent
+    escaping in all; the best route cost-to-go and its time; the routes started;
+    the waypoint. While escaping, only progress of `resume_progress` counts (noise
+    alone makes small gains); a run that has spent `give_up_after` seconds escaping
+    ends.
     """
 
-    def __init__(self, config: sc.PilotConfig, *, progress: float = 0.01,
+    _S = {name: i for i, name in enumerate((
+        "stage", "best", "best_time", "escape_best", "escape_start", "escaped",
+        "route_best", "route_time", "routes", "wx", "wy"))}
+
+    def __init__(self, config: sc.PilotConfig, robot: RobotModel, goal, *,
+                 navigator: Callable[[], Navigator | None] | None = None,
+                 waist_margin: float = 0.35, progress: float = 0.01,
                  check_period: float = 0.1, resume_progress: float = 0.25):
         super().__init__()
         self._config = config
+        self._goal = np.asarray(goal, dtype=float)
+        self._i_waist = robot.q_index["waist"]
+        self._waist_limit = float(robot.q_upper[self._i_waist])
+        self._waist_pinned = self._waist_limit - float(waist_margin)
         self._progress = float(progress)
         self._resume = float(resume_progress)
-        self._state = self.DeclareDiscreteState([NOMINAL, np.inf, 0.0, np.inf, 0.0, 0.0])
+        self._make_navigator = navigator
+        self._navigator = None
+        self._i_xy = [robot.q_index["base_x"], robot.q_index["base_y"]]
+        x0 = np.zeros(len(self._S))
+        x0[[self._S["best"], self._S["escape_best"], self._S["route_best"]]] = np.inf
+        self._state = self.DeclareDiscreteState(x0)
         self._check_period = float(check_period)
         self._distance_port = self.DeclareVectorInputPort("goal_distance", 1)
+        self._position_port = self.DeclareVectorInputPort("position", robot.nq)
         self.DeclarePeriodicDiscreteUpdateEvent(check_period, 0.0, self._update)
-        self.DeclareVectorOutputPort("escape", BasicVector(4), self._calc_escape,
+        self.DeclareVectorOutputPort("escape", BasicVector(6), self._calc_escape,
+                                     {self.xd_ticket()})
+        self.DeclareVectorOutputPort("waypoint", BasicVector(3), self._calc_waypoint,
                                      {self.xd_ticket()})
         self.DeclareVectorOutputPort("failed", BasicVector(1), self._calc_failed,
                                      {self.xd_ticket()})
@@ -102,37 +144,124 @@ class Pilot(LeafSystem):
     def log(self, time: float, action: str, reason: str):
         self.events.append(PilotEvent(float(time), action, reason))
 
+    def navigator(self) -> Navigator | None:
+        """The route planner, built the first time a route is asked for."""
+        if self._navigator is None and self._make_navigator is not None:
+            self._navigator = self._make_navigator()
+            self._make_navigator = None
+        return self._navigator
+
     def _update(self, context, discrete_state):
-        (stage, best, best_time, escape_best, escape_start,
-         escaped) = context.get_discrete_state(self._state).get_value()
+        x = context.get_discrete_state(self._state).get_value().copy()
+        S = self._S
         t = context.get_time()
         d = self._distance_port.Eval(context)[0]
         cfg = self._config
+        stage = x[S["stage"]]
         if stage == FAILED:
             return
-        if d < best - self._progress:
-            best, best_time = d, t
-        if stage == NOMINAL and t - best_time >= cfg.patience:
-            stage, escape_best, escape_start = ESCAPING, best, t
-            self.log(t, "escapes on", f"no progress for {t - best_time:.1f} s at "
-                     f"{best:.2f} m from the goal: noise and avoid-past on")
-        elif stage in (ESCAPING, FOLLOWING) and best < escape_best - self._resume:
-            stage, best_time = NOMINAL, t
+        if d < x[S["best"]] - self._progress:
+            x[S["best"]], x[S["best_time"]] = d, t
+        best = x[S["best"]]
+        stalled = t - x[S["best_time"]] >= cfg.patience
+        if stage == NOMINAL and t == 0.0 and cfg.plan_first:
+            self._start_route(context, x, t)
+        elif stage == ROUTE:
+            self._follow_route(context, x, t)
+        elif stage == UNWIND:
+            if not self._waist_detour(context):
+                x[S["stage"]], x[S["best"]], x[S["best_time"]] = NOMINAL, np.inf, t
+                self.log(t, "unwound", "the waist points the arm at the goal's bearing")
+            elif t - x[S["route_time"]] >= 2.0 * cfg.patience:
+                self._escape(x, t, f"the waist did not come round in "
+                             f"{2.0 * cfg.patience:.1f} s: noise and avoid-past on")
+        elif (stage in (NOMINAL, FINAL) and stalled
+              and abs(self._position_port.Eval(context)[self._i_waist])
+              >= self._waist_pinned and self._waist_detour(context)):
+            x[S["stage"]], x[S["route_time"]] = UNWIND, t
+            self.log(t, "unwind", f"no progress for {cfg.patience:.1f} s, the waist "
+                     "held at its limit with the goal's bearing past it: the waist "
+                     "turns the long way round")
+        elif stage == NOMINAL and stalled and best < cfg.final_range:
+            x[S["stage"]], x[S["best_time"]] = FINAL, t
+            self.log(t, "final approach", f"no progress for {cfg.patience:.1f} s at "
+                     f"{best:.2f} m from the goal: repulsive fields "
+                     f"x{cfg.final_repulsion:g}, the damper keeps the clearance")
+        elif stage in (NOMINAL, FINAL) and stalled and self._start_route(context, x, t):
+            pass
+        elif stage in (NOMINAL, FINAL) and stalled:
+            self._escape(x, t, f"no progress for {t - x[S['best_time']]:.1f} s at "
+                         f"{best:.2f} m from the goal: noise and avoid-past on")
+        elif (stage in (ESCAPING, FOLLOWING)
+              and best < x[S["escape_best"]] - self._resume):
+            x[S["stage"]], x[S["best_time"]] = NOMINAL, t
             self.log(t, "escapes off", f"progress resumed: {best:.2f} m to the goal")
-        elif stage == ESCAPING and t - escape_start >= cfg.follow_after:
-            stage = FOLLOWING
+        elif stage == ESCAPING and t - x[S["escape_start"]] >= cfg.follow_after:
+            x[S["stage"]] = FOLLOWING
             self.log(t, "follow boundary", f"still no progress after {cfg.follow_after:.1f}"
                      f" s of noise: goal pull x{cfg.follow_goal_scale:g}, circulation "
                      f"x{cfg.follow_circulation:g}")
-        elif stage != NOMINAL and escaped >= cfg.give_up_after:
-            stage = FAILED
-            self.log(t, "gave up", f"escapes on for {escaped:.1f} s in all, the last "
-                     f"{t - escape_start:.1f} s without {self._resume:.2f} m of "
-                     f"progress; {best:.2f} m from the goal")
-        if stage in (ESCAPING, FOLLOWING):
-            escaped += self._check_period
-        discrete_state.set_value(
-            self._state, [stage, best, best_time, escape_best, escape_start, escaped])
+        elif stage not in (NOMINAL, ROUTE) and x[S["escaped"]] >= cfg.give_up_after:
+            x[S["stage"]] = FAILED
+            self.log(t, "gave up", f"escapes on for {x[S['escaped']]:.1f} s in all, the "
+                     f"last {t - x[S['escape_start']]:.1f} s without {self._resume:.2f} m "
+                     f"of progress; {best:.2f} m from the goal")
+        if x[S["stage"]] in (ESCAPING, FOLLOWING, FINAL):
+            x[S["escaped"]] += self._check_period
+        discrete_state.set_value(self._state, x)
+
+    def _waist_detour(self, context) -> float:
+        q = self._position_port.Eval(context)
+        dx, dy = self._goal[:2] - q[self._i_xy]
+        return waist_detour(q[self._i_waist], math.atan2(dy, dx), self._waist_limit)
+
+    def _escape(self, x, t, reason: str):
+        S = self._S
+        x[S["stage"]], x[S["escape_best"]], x[S["escape_start"]] = ESCAPING, x[S["best"]], t
+        self.log(t, "escapes on", reason)
+
+    def _start_route(self, context, x, t) -> bool:
+        """Switches to following a planned route, if routes are left and one exists."""
+        S = self._S
+        if x[S["routes"]] >= self._config.max_routes:
+            return False
+        nav = self.navigator()
+        if nav is None:
+            return False
+        bx, by = self._position_port.Eval(context)[self._i_xy]
+        cost = nav.cost_at(bx, by)
+        waypoint = nav.waypoint(bx, by, self._config.route_lookahead)
+        if not np.isfinite(cost) or cost == 0.0 or waypoint is None:
+            return False
+        x[S["stage"]], x[S["routes"]] = ROUTE, x[S["routes"]] + 1
+        x[S["route_best"]], x[S["route_time"]] = cost, t
+        x[S["wx"]], x[S["wy"]] = waypoint
+        why = ("planned before the start" if t == 0.0 else
+               f"no progress for {self._config.patience:.1f} s at "
+               f"{x[S['best']]:.2f} m from the goal")
+        self.log(t, "route", f"{why}: following a planned route, {cost:.1f} m "
+                 "(penalised) to the goal's reach")
+        return True
+
+    def _follow_route(self, context, x, t):
+        """Moves the waypoint along; ends the route at the goal's reach, or escapes
+        when the route itself makes no progress."""
+        S, cfg = self._S, self._config
+        nav = self.navigator()
+        bx, by = self._position_port.Eval(context)[self._i_xy]
+        cost = nav.cost_at(bx, by)
+        if cost < x[S["route_best"]] - cfg.route_progress:
+            x[S["route_best"]], x[S["route_time"]] = cost, t
+        waypoint = nav.waypoint(bx, by, cfg.route_lookahead)
+        if cost == 0.0 or waypoint is None:
+            x[S["stage"]], x[S["best"]], x[S["best_time"]] = NOMINAL, np.inf, t
+            self.log(t, "route done", "the base is within the arm's reach of the goal"
+                     if cost == 0.0 else "the base left the planned routes")
+        elif t - x[S["route_time"]] >= cfg.patience:
+            self._escape(x, t, f"no progress along the route for {cfg.patience:.1f} s:"
+                         " noise and avoid-past on")
+        else:
+            x[S["wx"]], x[S["wy"]] = waypoint
 
     def _stage(self, context) -> float:
         return context.get_discrete_state(self._state).get_value()[0]
@@ -144,8 +273,17 @@ class Pilot(LeafSystem):
         output.SetFromVector([
             cfg.escape_noise if escaping else 0.0,
             cfg.escape_avoid_past if escaping or following else 0.0,
-            cfg.follow_goal_scale if following else 1.0,
-            cfg.follow_circulation if following else 1.0])
+            cfg.follow_goal_scale if following else
+            cfg.route_goal_scale if stage == ROUTE else 1.0,
+            cfg.follow_circulation if following else 1.0,
+            cfg.final_repulsion if stage == FINAL else 1.0,
+            1.0 if stage == UNWIND else 0.0])
+
+    def _calc_waypoint(self, context, output):
+        x = context.get_discrete_state(self._state).get_value()
+        S = self._S
+        gain = self._config.route_gain if x[S["stage"]] == ROUTE else 0.0
+        output.SetFromVector([x[S["wx"]], x[S["wy"]], gain])
 
     def _calc_failed(self, context, output):
         output.SetAtIndex(0, 1.0 if self._stage(context) == FAILED else 0.0)

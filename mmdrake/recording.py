@@ -26,10 +26,15 @@ GOAL_RGBA = Rgba(0.10, 0.70, 0.25, 0.85)
 TIP_PATH_RGBA = Rgba(0.85, 0.15, 0.15, 1.0)
 BASE_PATH_RGBA = Rgba(0.15, 0.30, 0.85, 1.0)
 # The pilot's lamp above the goal, one colour per state (hidden while nominal).
-PILOT_LAMPS = {"escaping": Rgba(0.95, 0.80, 0.10, 0.95),
+PILOT_LAMPS = {"final": Rgba(0.10, 0.60, 0.95, 0.95),
+               "route": Rgba(0.55, 0.25, 0.85, 0.95),
+               "unwind": Rgba(0.15, 0.75, 0.70, 0.95),
+               "escaping": Rgba(0.95, 0.80, 0.10, 0.95),
                "following": Rgba(0.95, 0.45, 0.05, 0.95),
                "gave_up": Rgba(0.85, 0.05, 0.05, 0.95)}
-PILOT_STATE = {"escapes on": "escaping", "follow boundary": "following",
+PILOT_STATE = {"final approach": "final", "route": "route", "route done": None,
+               "unwind": "unwind", "unwound": None,
+               "escapes on": "escaping", "follow boundary": "following",
                "escapes off": None, "gave up": "gave_up"}
 
 

@@ -9,6 +9,7 @@ field) or a joint (spherical field).
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 from pathlib import Path
 
@@ -46,6 +47,13 @@ MIN_CONTACT_FREE_GOAL_HEIGHT = 0.445  # m
 # m apart in most poses (the elbow and the turret, the upper arm and the base), are
 # left out: SceneGraph would compute them at every step for nothing (measured:
 # 13 pairs cost about 100 us of the control step).
+def horizontal_reach(z: float) -> float:
+    """How far from the base axis the gripper tip can reach at height z (m): the
+    arm stretched from the shoulder, on the base axis (paper 5.1's 26 in)."""
+    dz = z - SHOULDER_HEIGHT
+    return math.sqrt(max(REACH * REACH - dz * dz, 0.0))
+
+
 SELF_PAIRS = (
     (("limb_forearm", "limb_gripper", "joint_wrist"), ("limb_base",)),
 )

@@ -87,10 +87,19 @@ class Start:
 
 @dataclasses.dataclass
 class MoveToGoalConfig:
-    """The move-to-goal schema (paper 4.1)."""
+    """The move-to-goal schema (paper 4.1).
+
+    `standoff` (beyond the paper): gain of the push that keeps the base out of the
+    arm's way near the goal (see schemas.MoveToGoal); 0 switches it off.
+    `unwind` (beyond the paper): the pseudo-torque that turns the waist the long way
+    round when the short way to the goal's bearing is past its limit; 0: off.
+    """
 
     gain: float = 1.0
     steer_gain: float = 1.0
+    standoff: float = 1.0
+    standoff_slack: float = 0.05
+    unwind: float = 1.0
 
 
 @dataclasses.dataclass
@@ -158,6 +167,14 @@ class PilotConfig:
     enabled: bool = True
     choose_damping: bool = True
     patience: float = 1.5
+    final_range: float = 0.25
+    final_repulsion: float = 0.1
+    max_routes: int = 3
+    plan_first: bool = False
+    route_gain: float = 1.0
+    route_goal_scale: float = 0.2
+    route_lookahead: float = 1.0
+    route_progress: float = 0.05
     escape_noise: float = 1.0
     escape_avoid_past: float = 1.0
     follow_after: float = 4.0
@@ -224,6 +241,8 @@ def as_published(c: ControllerConfig) -> ControllerConfig:
     """The controller with everything beyond the paper switched off (method paper)."""
     c = copy.deepcopy(c)
     c.steering = "paper"
+    c.move_to_goal.standoff = 0.0
+    c.move_to_goal.unwind = 0.0
     c.avoid_self.enabled = False
     c.avoid_obstacles.circulation = 0.0
     c.avoid_obstacles.goal_relief = 0.0
@@ -522,7 +541,7 @@ def validate(s: Scenario, source: str = "<scenario>") -> None:
              f"{s.room.size}")
 
     c = s.controller
-    for key in ("gain", "steer_gain"):
+    for key in ("gain", "steer_gain", "standoff", "standoff_slack", "unwind"):
         v = getattr(c.move_to_goal, key)
         _require(v >= 0, source, f"controller.move_to_goal.{key}",
                  f"must not be negative, got {v}")
@@ -558,6 +577,13 @@ def validate(s: Scenario, source: str = "<scenario>") -> None:
             ("joint_limits.gain", c.joint_limits.gain, False),
             ("joint_limits.margin", c.joint_limits.margin, True),
             ("pilot.patience", c.pilot.patience, True),
+            ("pilot.final_range", c.pilot.final_range, False),
+            ("pilot.final_repulsion", c.pilot.final_repulsion, False),
+            ("pilot.route_gain", c.pilot.route_gain, False),
+            ("pilot.route_goal_scale", c.pilot.route_goal_scale, False),
+            ("pilot.route_lookahead", c.pilot.route_lookahead, True),
+            ("pilot.route_progress", c.pilot.route_progress, True),
+            ("pilot.max_routes", c.pilot.max_routes, False),
             ("pilot.escape_noise", c.pilot.escape_noise, False),
             ("pilot.escape_avoid_past", c.pilot.escape_avoid_past, False),
             ("pilot.follow_after", c.pilot.follow_after, True),

@@ -35,14 +35,13 @@ from pathlib import Path
 import numpy as np
 
 from mmdrake import scenario as sc
+from mmdrake.navigator import BaseMap, goal_region
 from mmdrake.outputs import write_text
 from mmdrake.robot import (
-    BASE_HEIGHT,
     BASE_RADIUS,
     DRIVE_SPEED_LIMIT,
     MIN_CONTACT_FREE_GOAL_HEIGHT,
-    REACH,
-    SHOULDER_HEIGHT,
+    horizontal_reach,
 )
 
 FAMILIES = ("mixed", "spheres", "floor")
@@ -235,12 +234,6 @@ def write_scene(path: str | Path, seed: int, k: int, family: str = "mixed",
     return write_text(path, scene_yaml(data))
 
 
-def horizontal_reach(z: float) -> float:
-    """How far from the base axis the gripper tip can reach at height z (m)."""
-    dz = z - SHOULDER_HEIGHT
-    return math.sqrt(max(REACH * REACH - dz * dz, 0.0))
-
-
 def time_lower_bound(data: dict) -> float:
     """A lower bound on the time to goal (s): the base must cover the horizontal
     distance to the goal less the arm's reach at the goal height, at top speed."""
@@ -250,23 +243,17 @@ def time_lower_bound(data: dict) -> float:
     return max(distance, 0.0) / DRIVE_SPEED_LIMIT
 
 
-def _base_blockers(obstacles: list[dict]):
-    """(kind, centre xy, half extents or radius) of obstacles that reach the base."""
+def _obstacles(data: dict) -> list[sc.Obstacle]:
+    """The scene's obstacles as scenario dataclasses (for the navigator's map)."""
     out = []
-    for ob in obstacles:
-        shape, (x, y, z) = ob["shape"], ob["position"]
-        kind = shape["__tag__"]
-        if kind == "Sphere":
-            r = shape["radius"]
-            above = max(z - BASE_HEIGHT, 0.0)
-            if above < r:
-                out.append(("circle", x, y, math.sqrt(r * r - above * above)))
-        elif kind == "Cylinder":
-            if z - shape["length"] / 2 < BASE_HEIGHT:
-                out.append(("circle", x, y, shape["radius"]))
-        elif z - shape["size"][2] / 2 < BASE_HEIGHT:
-            out.append(("box", x, y, (shape["size"][0] / 2, shape["size"][1] / 2)))
+    for ob in data["obstacles"]:
+        fields = {k: v for k, v in ob["shape"].items() if k != "__tag__"}
+        shape = _SHAPES[ob["shape"]["__tag__"]](**fields)
+        out.append(sc.Obstacle(name=ob["name"], shape=shape, position=ob["position"]))
     return out
+
+
+_SHAPES = {"Sphere": sc.Sphere, "Box": sc.Box, "Cylinder": sc.Cylinder}
 
 
 def arm_reachable(data: dict) -> bool:
@@ -283,26 +270,11 @@ def reachable(data: dict) -> bool:
 def base_reachable(data: dict, cell: float = 0.05) -> bool:
     """Whether a collision-free base position within reach of the goal is connected
     to the start (grid flood fill of the base's free space in the plane)."""
-    lo, hi = -1.0, ROOM + 1.0
-    n = int(round((hi - lo) / cell))
-    axis = lo + cell * (np.arange(n) + 0.5)
-    X, Y = np.meshgrid(axis, axis, indexing="ij")
-    free = np.ones_like(X, dtype=bool)
-    for kind, x, y, ext in _base_blockers(data["obstacles"]):
-        if kind == "circle":
-            d = np.hypot(X - x, Y - y) - ext
-        else:
-            dx = np.maximum(np.abs(X - x) - ext[0], 0.0)
-            dy = np.maximum(np.abs(Y - y) - ext[1], 0.0)
-            d = np.hypot(dx, dy)
-        free &= d > BASE_RADIUS
-    goal = np.asarray(data["goal"], dtype=float)
-    to_goal = np.hypot(X - goal[0], Y - goal[1])
-    near = free & (to_goal <= horizontal_reach(goal[2]))
-    if goal[2] < BASE_HEIGHT:
-        near &= to_goal > BASE_RADIUS + 0.02
+    base_map = BaseMap(_obstacles(data), -1.0, ROOM + 1.0, cell)
+    free = base_map.clearance > 0
+    near = goal_region(base_map, data["goal"])
     sx, sy = data["start"]["base_x"], data["start"]["base_y"]
-    i, j = int((sx - lo) / cell), int((sy - lo) / cell)
+    i, j = base_map.index(sx, sy)
     reached = np.zeros_like(free)
     reached[i, j] = True  # the start is free by construction
     while True:

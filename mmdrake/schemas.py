@@ -3,6 +3,7 @@
 - `MoveToGoal`: a constant-magnitude pseudo-force on the end effector toward the goal
   (eq. 2), a steering pseudo-torque proportional to the angle between the wheels and
   the line from the base to the goal (4.1), and the goal-reached test (4, step 1).
+- `MoveToWaypoint`: the same pull on the base toward a waypoint the pilot sets.
 - `AvoidStaticObstacles`: joint repulsion (spherical fields about the joints) and
   limb repulsion (cylindrical fields about the limbs' axes: a force and a torque on
   the limb's joint), plus a steering pseudo-torque away from obstacles (4.2).
@@ -26,12 +27,25 @@ from pydrake.geometry import QueryObject
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from mmdrake.pseudo_wrench import PseudoWrenches
-from mmdrake.robot import ARM_JOINTS, RobotModel
+from mmdrake.robot import ARM_JOINTS, RobotModel, horizontal_reach
 
 
 def wrap_angle(a: float) -> float:
     """The angle in [-pi, pi)."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def waist_detour(waist: float, bearing: float, limit: float,
+                 tolerance: float = 0.2) -> float:
+    """+1 or -1, the way the waist must turn to point at `bearing` (rad, world
+    frame: the base never turns) when the short way crosses the blind sector beyond
+    its limits (+-`limit`); 0 when the short way is open or the waist is within
+    `tolerance` of the bearing."""
+    target = min(max(bearing, -limit), limit)
+    short = wrap_angle(bearing - waist)
+    if abs(target - waist) < tolerance or (short > 0) == (target > waist):
+        return 0.0
+    return 1.0 if target > waist else -1.0
 
 
 class _RobotKinematics:
@@ -59,10 +73,31 @@ class MoveToGoal(LeafSystem):
     Output `tip_position` (3): the tip in the world frame.
     Optional input `gain_scale` (1): multiplies f_c (the pilot lowers it to follow
     an obstacle's boundary).
+
+    Standoff (beyond the paper; off when `standoff` is 0): once the base is nearer
+    the goal, horizontally, than r* = (the arm's reach at the goal's height) -
+    `standoff_slack`, a force of `standoff` * min(1, (r* - r) / `standoff_ramp`)
+    pushes the base straight away from it. Eq. 2 alone gives the base only the
+    horizontal part of the tip's pull, nothing once the tip is over the goal, so a
+    base that came too near holds the arm folded against it: for a low goal the
+    wrist meets the base (self-avoidance stalls it), for any goal the arm is
+    crowded. The standoff leaves the arm the room its reach needs.
+
+    Unwinding (beyond the paper; off when `unwind` is 0): the base never turns, so
+    the waist alone points the arm, and its range (+-175 deg) leaves a blind sector
+    behind it. When the goal's bearing lies across that sector from the waist, the
+    tip's pull turns the waist the short way, into its limit, where joint-limit
+    avoidance holds it: a dead stop. Then a pseudo-torque of `unwind` turns the
+    waist the long way round, the only way to the goal's bearing. Optional input
+    `unwind_scale` (1) gates it: the pilot turns it on only once the waist is
+    pinned at its limit (on its own it would also swing the arm round whenever the
+    base passes beside the goal, which costs more than it saves).
     """
 
     def __init__(self, robot: RobotModel, goal, *, gain: float = 1.0,
-                 steer_gain: float = 1.0, tolerance: float = 0.02):
+                 steer_gain: float = 1.0, tolerance: float = 0.02,
+                 standoff: float = 0.0, standoff_slack: float = 0.05,
+                 standoff_ramp: float = 0.1, unwind: float = 0.0):
         super().__init__()
         self._robot = robot
         self._kin = _RobotKinematics(robot)
@@ -75,8 +110,20 @@ class MoveToGoal(LeafSystem):
         self._i_steer = robot.q_index["steer"]
         self._body = np.array([robot.tip_body])
         self._p_BP = robot.p_BTip.reshape(1, 3)
+        self._standoff = float(standoff)
+        self._standoff_radius = horizontal_reach(self._goal[2]) - float(standoff_slack)
+        self._standoff_ramp = float(standoff_ramp)
+        self._standoff_body = np.array([robot.tip_body, robot.base_body])
+        self._standoff_p_BP = np.vstack([self._p_BP, np.zeros((1, 3))])
+        self._unwind = float(unwind)
+        self._i_waist = robot.q_index["waist"]
+        self._waist_limit = float(robot.q_upper[self._i_waist])
+        waist = robot.plant.GetJointByName("waist", robot.instance)
+        self._waist_bodies = [int(waist.child_body().index()),
+                              int(waist.parent_body().index())]
         self._position_port = self.DeclareVectorInputPort("position", robot.nq)
         self._scale_port = self.DeclareVectorInputPort("gain_scale", 1)
+        self._unwind_port = self.DeclareVectorInputPort("unwind_scale", 1)
         self.DeclareAbstractOutputPort(
             "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc_wrenches)
         self.DeclareVectorOutputPort("goal_distance", BasicVector(1), self._calc_distance)
@@ -111,10 +158,39 @@ class MoveToGoal(LeafSystem):
         steer = 0.0
         if dx * dx + dy * dy > 1e-12:
             steer = self._steer_gain * wrap_angle(math.atan2(dy, dx) - q[self._i_steer])
+        body, p_BP, forces, torques, source = (
+            [self._body[0]], [self._p_BP[0]], [force], [np.zeros(3)], ["goal"])
+        r = math.hypot(dx, dy)
+        if self._standoff > 0.0 and 1e-9 < r < self._standoff_radius:
+            push = self._standoff * min(1.0, (self._standoff_radius - r)
+                                        / self._standoff_ramp) / r
+            body.append(self._standoff_body[1])
+            p_BP.append(np.zeros(3))
+            forces.append(np.array([-push * dx, -push * dy, 0.0]))
+            torques.append(np.zeros(3))
+            source.append("standoff")
+        turn = self._unwind_torque(context, q, dx, dy) if self._unwind > 0.0 else 0.0
+        if turn:
+            body += self._waist_bodies
+            p_BP += [np.zeros(3), np.zeros(3)]
+            forces += [np.zeros(3), np.zeros(3)]
+            torques += [np.array([0.0, 0.0, turn]), np.array([0.0, 0.0, -turn])]
+            source += ["unwind", "unwind"]
         output.set_value(PseudoWrenches(
-            body=self._body, p_BP=self._p_BP, force=force.reshape(1, 3),
-            torque=np.zeros((1, 3)), source=["goal"], steer=steer,
-            steer_by_source={"goal": steer}))
+            body=body, p_BP=p_BP, force=forces, torque=torques, source=source,
+            steer=steer, steer_by_source={"goal": steer}))
+
+    def _unwind_torque(self, context, q, dx: float, dy: float) -> float:
+        """The waist pseudo-torque (about the world's z, which the base never
+        leaves) that turns the waist the long way when the short way to the goal's
+        bearing crosses the blind sector; 0 otherwise, or while the `unwind_scale`
+        input, when connected (the pilot's switch), is 0."""
+        scale = (self._unwind_port.Eval(context)[0]
+                 if self._unwind_port.HasValue(context) else 1.0)
+        if scale == 0.0 or dx * dx + dy * dy < 1e-12:
+            return 0.0
+        return scale * self._unwind * waist_detour(
+            q[self._i_waist], math.atan2(dy, dx), self._waist_limit)
 
 
 class RepulsionProfile:
@@ -279,9 +355,10 @@ class AvoidStaticObstacles(LeafSystem):
         if self._goal_relief > 0.0:
             self._goal_distance_port = self.DeclareVectorInputPort("goal_distance", 1)
         self._sense = None
-        self._scale_port = None
+        self._scale_port = self._repulsion_port = None
         if circulation_input:
             self._scale_port = self.DeclareVectorInputPort("circulation_scale", 1)
+            self._repulsion_port = self.DeclareVectorInputPort("repulsion_scale", 1)
         if self._circulation > 0.0 or circulation_input:
             if self._goal is None:
                 raise ValueError("circulation needs the goal")
@@ -378,18 +455,20 @@ class AvoidStaticObstacles(LeafSystem):
         body, p_BP, force, torque, source = [], [], [], [], []
         rows = (body, p_BP, force, torque)
         steer_by_source: dict[str, float] = {}
-        relief = 1.0
+        scale = 1.0
+        if self._repulsion_port is not None and self._repulsion_port.HasValue(context):
+            scale = self._repulsion_port.Eval(context)[0]
+        relief = scale
         if self._goal_distance_port is not None:
             d_goal = self._goal_distance_port.Eval(context)[0]
-            relief = min(1.0, d_goal / self._goal_relief) ** 2
+            relief *= min(1.0, d_goal / self._goal_relief) ** 2
         for k, distance in enumerate(prox.distance):
             gid = prox.robot_id[k]
             info = self._geoms.get(gid)
             if info is None:
                 continue
             magnitude = self._profile(distance)
-            if info.body != self._base_body:
-                magnitude *= relief
+            magnitude *= relief if info.body != self._base_body else scale
             if magnitude == 0.0:
                 continue
             n_away = prox.n_away[k]
@@ -424,7 +503,7 @@ class AvoidStaticObstacles(LeafSystem):
                 steer_by_source["circulation"] = s
         if has_self:
             for k, distance in enumerate(prox.self_distance):
-                magnitude = self._self_profile(distance)
+                magnitude = scale * self._self_profile(distance)
                 if magnitude == 0.0:
                     continue
                 a, b = prox.self_ids[k]
@@ -558,6 +637,40 @@ class AvoidPast(LeafSystem):
             steer_by_source={"avoid_past": steer}))
 
 
+class MoveToWaypoint(LeafSystem):
+    """Move-to-goal for the base (paper 4.1's schema, aimed at a waypoint): a
+    horizontal pseudo-force of the input's gain on the base toward the waypoint,
+    with a steering pseudo-torque toward it. The pilot sets the waypoint along a
+    planned route (navigator) and the gain to 0 when no route is followed.
+    Inputs `position` (nq) and `waypoint` (3: x, y, gain); output `wrenches`.
+    """
+
+    def __init__(self, robot: RobotModel, *, steer_gain: float = 1.0):
+        super().__init__()
+        self._steer_gain = float(steer_gain)
+        self._base = np.array([robot.base_body])
+        self._i_xy = [robot.q_index["base_x"], robot.q_index["base_y"]]
+        self._i_steer = robot.q_index["steer"]
+        self._position_port = self.DeclareVectorInputPort("position", robot.nq)
+        self._waypoint_port = self.DeclareVectorInputPort("waypoint", 3)
+        self.DeclareAbstractOutputPort(
+            "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc)
+
+    def _calc(self, context, output):
+        wx, wy, gain = self._waypoint_port.Eval(context)
+        q = self._position_port.Eval(context)
+        dx, dy = wx - q[self._i_xy[0]], wy - q[self._i_xy[1]]
+        r = math.hypot(dx, dy)
+        if gain == 0.0 or r < 1e-9:
+            output.set_value(PseudoWrenches())
+            return
+        steer = self._steer_gain * wrap_angle(math.atan2(dy, dx) - q[self._i_steer])
+        output.set_value(PseudoWrenches(
+            body=self._base, p_BP=np.zeros((1, 3)),
+            force=[[gain * dx / r, gain * dy / r, 0.0]], torque=np.zeros((1, 3)),
+            source=["waypoint"], steer=steer, steer_by_source={"waypoint": steer}))
+
+
 class AvoidJointLimits(LeafSystem):
     """Joint-limit avoidance (beyond the paper): pushes arm joints off their limits.
 
@@ -565,7 +678,8 @@ class AvoidJointLimits(LeafSystem):
     `gain` at the limit turns the joint back. It is expressed as pseudo-wrenches, like
     every schema's output: a torque about the joint's axis on the child body and the
     opposite torque on the parent body, so J^T maps it onto that joint alone.
-    Input `position` (nq); output `wrenches`.
+    Input `position` (nq); optional input `gain_scale` (1), multiplying `gain` (the
+    pilot's final approach); output `wrenches`.
     """
 
     def __init__(self, robot: RobotModel, *, gain: float, margin: float):
@@ -584,18 +698,22 @@ class AvoidJointLimits(LeafSystem):
                 joint.revolute_axis(), int(joint.child_body().index()),
                 int(joint.parent_body().index()), name))
         self._position_port = self.DeclareVectorInputPort("position", robot.nq)
+        self._scale_port = self.DeclareVectorInputPort("gain_scale", 1)
         self.DeclareAbstractOutputPort(
             "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc)
 
     def _calc(self, context, output):
         q = self._position_port.Eval(context)
+        gain = self._gain
+        if self._scale_port.HasValue(context):
+            gain *= self._scale_port.Eval(context)[0]
         body, torque, source = [], [], []
         for i, lo, hi, frame, axis, child, parent, name in self._joints:
             push = 0.0
             if q[i] - lo < self._margin:
-                push = self._gain * (self._margin - (q[i] - lo)) / self._margin
+                push = gain * (self._margin - (q[i] - lo)) / self._margin
             elif hi - q[i] < self._margin:
-                push = -self._gain * (self._margin - (hi - q[i])) / self._margin
+                push = -gain * (self._margin - (hi - q[i])) / self._margin
             if push == 0.0:
                 continue
             self._kin.set(q)

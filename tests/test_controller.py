@@ -8,8 +8,9 @@ from mmdrake.damping import PiecewiseLinear
 from mmdrake.diagram import build_diagram
 from mmdrake.move_robot import MoveRobot
 from mmdrake.pseudo_wrench import PseudoWrenches
-from mmdrake.robot import BASE_RADIUS, RATES, make_robot_plant
+from mmdrake.robot import BASE_RADIUS, RATES, horizontal_reach, make_robot_plant
 from mmdrake.scenario import scenario_from_data
+from mmdrake.schemas import waist_detour
 
 
 @pytest.fixture(scope="module")
@@ -240,3 +241,40 @@ def test_piecewise_linear_damping():
         with pytest.raises(ValueError):
             PiecewiseLinear(*bad)
 
+
+
+def test_standoff_pushes_a_crowding_base_out_to_the_arms_reach():
+    """Near a low goal the base is pushed straight away, with the documented ramp,
+    and left alone once it is as far as the reach less the slack."""
+    goal = [2.0, 2.0, 0.5]
+    r_star = horizontal_reach(goal[2]) - 0.05
+    for r, expected in ((0.2, 1.0), (r_star - 0.05, 0.5), (r_star + 0.05, 0.0)):
+        built = _built({"start": {"base_x": float(2.0 - r), "base_y": 2.0}, "goal": goal},
+                       "default")
+        w = _eval(built, built.start_positions(), (built.move_to_goal, "wrenches"))
+        rows = [row for row in w if row.source == "standoff"]
+        if expected == 0.0:
+            assert not rows
+            continue
+        (row,) = rows
+        assert row.body == built.robot.base_body
+        np.testing.assert_allclose(row.force, [-expected, 0.0, 0.0], atol=1e-9)
+
+
+def test_waist_detour_turns_the_long_way_only_across_the_blind_sector():
+    limit = 3.054
+    assert waist_detour(-2.9, 2.9, limit) == 1.0    # short way crosses +-pi
+    assert waist_detour(2.9, -2.9, limit) == -1.0
+    assert waist_detour(0.5, 2.0, limit) == 0.0     # the short way is open
+    assert waist_detour(-2.9, -2.0, limit) == 0.0
+    assert waist_detour(3.0, np.pi, limit) == 0.0   # as near as the limit allows
+    built = _built({"start": {"base_x": 2.5, "base_y": 2.5, "waist": -2.9,
+                              "shoulder": 0.8},
+                    "goal": [2.5 + 0.5 * float(np.cos(2.9)), 2.5 + 0.5 * float(np.sin(2.9)),
+                             0.8],
+                    "controller": {"pilot": {"enabled": False}}}, "default")
+    w = _eval(built, built.start_positions(), (built.move_to_goal, "wrenches"))
+    turret = [row for row in w if row.source == "unwind" and row.torque[2] > 0]
+    assert len(turret) == 1  # +z on the turret (no pilot to gate it: always on)
+    tau = built.move_robot.rate_pseudo_torques(built.start_positions(), w)
+    assert tau[RATES.index("waist")] > 0  # the long way, despite the tip's pull

@@ -90,6 +90,72 @@ def test_the_defaults_get_out_of_the_named_traps(trap):
     assert default.report["min_self_clearance"] > 0.0
 
 
+# The pilot's other escapes neutered (no noise, avoid-past, boundary following or
+# circulation), to try one of its reconfigurations alone.
+NEUTERED = {"avoid_obstacles": {"circulation": 0.0},
+            "pilot": {"escape_noise": 0.0, "escape_avoid_past": 0.0,
+                      "follow_goal_scale": 1.0, "follow_circulation": 1.0}}
+
+
+def actions(result):
+    return [e["action"] for e in result.report["pilot_events"]]
+
+
+def test_a_planned_route_gets_out_of_the_pocket():
+    """The navigator's route (the pilot's planner) alone turns the U-shaped pocket
+    from stuck to reached, contact-free; so it does with every escape on, sooner."""
+    without = run_trap("pocket", merge(NEUTERED, {"pilot": {"max_routes": 0}}))
+    route = run_trap("pocket", NEUTERED)
+    assert without.status == "stuck", without.report
+    assert route.status == "reached", route.report
+    assert actions(route)[1:3] == ["route", "route done"]
+    assert route.report["min_clearance"] > 0.0
+    escapes_only = run_trap("pocket", {"pilot": {"max_routes": 0}})
+    default = run_trap("pocket", {})
+    assert escapes_only.status == default.status == "reached"
+    assert default.report["time_to_goal"] < escapes_only.report["time_to_goal"] - 2.0
+
+
+def test_the_final_approach_reaches_a_goal_low_beside_the_base():
+    """A goal 0.47 m high: self-avoidance and joint-limit avoidance hold the arm a
+    few centimetres off it; the pilot's final approach relaxes them and the
+    velocity damper alone keeps the arm off the base."""
+    data = {"start": {"base_x": 2.5, "base_y": 2.5}, "goal": [3.0, 2.5, 0.47],
+            "duration": 20.0}
+    off = run_scenario(scenario_from_data(
+        {**data, "controller": merge(NEUTERED, {"pilot": {"final_range": 0.0}})}, "low"))
+    final = run_scenario(scenario_from_data({**data, "controller": NEUTERED}, "low"))
+    assert off.status != "reached", off.report
+    assert final.status == "reached", final.report
+    assert "final approach" in actions(final)
+    assert np.all(final.trajectory["self_clearance"] > 0.0)
+
+
+# Spheres round a goal behind the arm's blind sector: the base brushes past and
+# the waist, pulled the short way, winds into its limit (suite scene s11, K = 3).
+BLIND = {"start": {"base_x": 1.7714, "base_y": 3.9957, "steer": 0.6377,
+                   "waist": -0.6, "shoulder": 0.15, "elbow": 0.3, "wrist_tilt": 0.3},
+         "goal": [0.5234, 2.3241, 0.8641], "room": {"size": [8.0, 8.0]},
+         "obstacles": [
+             {"name": n, "shape": {"__tag__": "Sphere", "radius": r}, "position": p}
+             for n, r, p in (("s0", 0.1422, [1.3051, 3.2314, 1.2913]),
+                             ("s1", 0.1189, [0.857, 2.4971, 0.9585]),
+                             ("s2", 0.1548, [0.9093, 3.2762, 1.2095]))]}
+
+
+def test_unwinding_brings_the_waist_round_the_long_way():
+    off = run_scenario(scenario_from_data(
+        {**BLIND, "controller": {"move_to_goal": {"unwind": 0.0}}}, "blind"))
+    on = run_scenario(scenario_from_data(BLIND, "blind"))
+    assert off.status != "reached", off.report
+    assert on.status == "reached", on.report
+    assert actions(on)[1:3] == ["unwind", "unwound"]
+    waist = on.built.robot.q_index["waist"]
+    travel = np.ptp(on.trajectory["q"][:, waist])
+    assert travel > np.pi  # it went the long way round
+    assert on.report["min_clearance"] > 0.0
+
+
 def test_self_avoidance_keeps_a_low_goal_near_the_base_contact_free():
     data = {"start": {"base_x": 2.5, "base_y": 2.5}, "goal": [3.0, 2.5, 0.47],
             "duration": 20.0}
@@ -107,6 +173,7 @@ def test_joint_limit_avoidance_keeps_the_waist_off_its_limit():
                       "elbow": 0.6}, "goal": [2.0, 1.9, 0.8], "duration": 20.0}
     runs = {gain: run_scenario(scenario_from_data(
         {**data, "controller": {"joint_limits": {"gain": gain},
+                                "move_to_goal": {"unwind": 0.0},
                                 "pilot": {"enabled": False}}}, "waist"))
         for gain in (0.0, 0.5)}
     r = runs[0.5].built.robot

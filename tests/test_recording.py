@@ -294,21 +294,21 @@ def test_pilot_events_show_in_the_recording(tmp_path):
     path = tmp_path / "pocket.html"
     result, _ = record(scenario_from_data(data, "pocket"), path)
     events = {e["action"]: e["time"] for e in result.report["pilot_events"]}
-    assert {"escapes on", "follow boundary"} <= set(events)
+    assert {"route", "route done"} <= set(events)
     browser = Browser(chromium())
     try:
         load_recording(browser, path)
         browser.evaluate("viewer.animator.pause()")
-        lamps = "['escaping', 'following', 'gave_up'].map(n => " \
-                "viewer.scene_tree.find(['pilot', n]).object.visible)"
+        lamps = "['final', 'route', 'unwind', 'escaping', 'following', 'gave_up']" \
+                ".map(n => viewer.scene_tree.find(['pilot', n]).object.visible)"
         seen = {}
-        for name, t in (("before", events["escapes on"] - 1.0),
-                        ("escaping", events["escapes on"] + 0.5),
-                        ("following", events["follow boundary"] + 0.5)):
+        for name, t in (("before", events["route"] - 1.0),
+                        ("route", events["route"] + 0.5),
+                        ("after", events["route done"] + 0.3)):
             browser.evaluate(f"viewer.animator.seek({t})")
             browser.pump(0.3)
             seen[name] = browser.evaluate(lamps)
     finally:
         browser.close()
-    assert seen == {"before": [False, False, False], "escaping": [True, False, False],
-                    "following": [False, True, False]}
+    off = [False] * 6
+    assert seen == {"before": off, "route": [False, True] + [False] * 4, "after": off}
