@@ -392,9 +392,10 @@ def run_scene(task: SceneTask) -> dict:
     data = scenes.scene_data(task.seed, task.k, task.family)
     lower = scenes.time_lower_bound(data)
     reachable = scenes.reachable(data)
+    route_lower = scenes.route_time_lower_bound(data) if reachable else None
     out = {"variant": task.variant, "family": task.family, "k": task.k,
            "seed": task.seed, "scene": data["name"], "reachable": reachable,
-           "lower_bound_s": lower}
+           "lower_bound_s": lower, "route_lower_bound_s": route_lower}
     t0 = time.perf_counter()
     try:
         scenario = scenes.make_scene(task.seed, task.k, task.family, task.overrides)
@@ -403,7 +404,8 @@ def run_scene(task: SceneTask) -> dict:
         out.update(status="error", error=str(e).splitlines()[0], collided=False,
                    self_contact=False, min_self_clearance=None,
                    failure="error", detail=None, method=None, time_to_goal=None,
-                   ratio=None, min_clearance=None, closest=None, final_error=None,
+                   ratio=None, route_ratio=None, min_clearance=None, closest=None,
+                   final_error=None,
                    simulated_s=None, steps=0, path=[],
                    wall_time=time.perf_counter() - t0)
         return out
@@ -422,6 +424,7 @@ def run_scene(task: SceneTask) -> dict:
         self_contact=self_clearance is not None and self_clearance < 0.0,
         min_self_clearance=self_clearance,
         time_to_goal=ttg, ratio=ttg / lower if ttg is not None and lower > 0 else None,
+        route_ratio=(ttg / route_lower if ttg is not None and route_lower else None),
         min_clearance=clearance, closest=r["min_clearance_between"],
         detail=r.get("failure"), method=r.get("method"),
         final_error=r["final_error"], simulated_s=r["simulated_time"], steps=r["steps"],
@@ -559,6 +562,8 @@ def summarize(outcomes: list[dict]) -> list[dict]:
             groups.items(), key=lambda g: (forder[g[0][1]], g[0][2], order[g[0][0]])):
         reached = [o for o in runs if o["status"] == "reached"]
         ratios = [o["ratio"] for o in reached if o["ratio"] is not None]
+        route_ratios = [o["route_ratio"] for o in reached
+                        if o.get("route_ratio") is not None]
         clear = [o["min_clearance"] for o in runs if o["min_clearance"] is not None]
         self_clear = [o["min_self_clearance"] for o in runs
                       if o.get("min_self_clearance") is not None]
@@ -577,6 +582,8 @@ def summarize(outcomes: list[dict]) -> list[dict]:
             "stuck": fail.count("stuck"), "timeout": fail.count("timeout"),
             "unreachable": fail.count("unreachable"), "errors": fail.count("error"),
             "median_time_ratio": statistics.median(ratios) if ratios else None,
+            "median_route_ratio": (statistics.median(route_ratios) if route_ratios
+                                   else None),
             "min_clearance": min(clear) if clear else None,
             "min_self_clearance": min(self_clear) if self_clear else None,
             "median_wall_s": statistics.median(o["wall_time"] for o in runs),
@@ -777,6 +784,12 @@ def targets(report: dict) -> list[dict]:
             out.append({"target": f"median time to goal at K = 3 within 1.6x of its "
                                   f"lower bound (issue 7){tag}",
                         "measured": f"{worst:.2f}x", "met": worst <= 1.6})
+        route = [r["median_route_ratio"] for r in mine
+                 if r["k"] == 3 and r.get("median_route_ratio") is not None]
+        if route:
+            out.append({"target": f"for reference: median time to goal at K = 3 over "
+                                  f"the route bound T_route{tag}",
+                        "measured": f"{max(route):.2f}x", "met": None})
         reached = sum(r["reached"] for r in mine)
         total = sum(r["scenes"] for r in mine)
         out.append({"target": f"success suite: reach rate as high as possible, "
@@ -898,9 +911,12 @@ def markdown(report: dict, plots: dict | None = None) -> str:
                   + f" in {suite['wall_s']:.0f} s. T/T_lb: time to goal over its lower "
                   "bound (horizontal distance to the goal less the arm's reach at the "
                   "goal height, at the base's top speed 1.22 m/s), median over reached "
-                  "runs. Failures: unreachable (the goal below the lowest height the "
-                  "arm reaches without touching the base, or no collision-free base "
-                  "path to within reach of the goal), stuck (a local minimum: no "
+                  "runs; T/T_route: the same over a bound that counts the obstacles "
+                  "(the base's shortest collision-free route to within the arm's "
+                  "reach, `scenes.route_time_lower_bound`). Failures: unreachable (the "
+                  "goal below the lowest height the arm reaches without touching the "
+                  "base, or no collision-free base path to within reach of the goal), "
+                  "stuck (a local minimum: no "
                   "progress for the stuck time, or the pilot gave up), timeout. "
                   "Collision: min clearance to an obstacle < 0; self-contact: min "
                   "clearance between the robot's own non-adjacent parts < 0.", ""]
@@ -908,15 +924,16 @@ def markdown(report: dict, plots: dict | None = None) -> str:
             ["variant", "family", "K", "scenes", "reached", "reach rate",
              "reach rate of reachable", "success (reached, no contact)", "collisions",
              "self-contacts", "stuck", "timeout", "unreachable", "errors",
-             "median T/T_lb", "min clearance (m)", "min self-clearance (m)"],
+             "median T/T_lb", "median T/T_route", "min clearance (m)",
+             "min self-clearance (m)"],
             [[r["variant"], r["family"], r["k"], r["scenes"], r["reached"],
               f"{100 * r['reach_rate']:.0f}%",
               _f(None if r["reach_rate_reachable"] is None
                  else 100 * r["reach_rate_reachable"], ".0f") + "%",
               r["success"], r["collisions"], r["self_contacts"], r["stuck"],
               r["timeout"], r["unreachable"], r["errors"],
-              _f(r["median_time_ratio"], ".2f"), _f(r["min_clearance"], ".3f"),
-              _f(r["min_self_clearance"], ".3f")]
+              _f(r["median_time_ratio"], ".2f"), _f(r.get("median_route_ratio"), ".2f"),
+              _f(r["min_clearance"], ".3f"), _f(r["min_self_clearance"], ".3f")]
              for r in suite["summary"]])
         if "failures" in plots:
             lines += ["", f"![failed scenes]({plots['failures']})"]

@@ -101,11 +101,15 @@ def goal_region(base_map: BaseMap, goal, slack: float = 0.0,
 
 
 class Navigator:
-    """Cost-to-go to the goal region over a BaseMap (see the module docstring)."""
+    """Cost-to-go to the goal region over a BaseMap (see the module docstring).
+
+    `only_from` (x, y): stop as soon as that point's cost is final (the rest of the
+    grid may then be higher than its true cost-to-go).
+    """
 
     def __init__(self, base_map: BaseMap, goal, *, comfort: float = 0.2,
                  penalty: float = 4.0, slack: float = 0.1,
-                 waist_limit: float = math.pi):
+                 waist_limit: float = math.pi, only_from=None):
         self.map = base_map
         c = base_map.clearance
         free = c > 0
@@ -116,7 +120,14 @@ class Navigator:
             target = goal_region(base_map, goal)
         cost = np.where(target, 0.0, np.inf)
         h = base_map.cell
+        source = None if only_from is None else base_map.index(*only_from)
+        sweeps = 0
         while True:
+            # Every step costs at least h, so after n sweeps every route of cost
+            # below n h is found: `only_from`'s cost is then final.
+            sweeps += 1
+            if source is not None and sweeps * h > cost[source]:
+                break
             best = cost.copy()
             for di, dj in _STEPS:
                 length = h * math.hypot(di, dj)

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from mmdrake import scenario as sc
-from mmdrake.navigator import BaseMap, goal_region
+from mmdrake.navigator import BaseMap, Navigator, goal_region
 from mmdrake.outputs import write_text
 from mmdrake.robot import (
     BASE_RADIUS,
@@ -241,6 +241,25 @@ def time_lower_bound(data: dict) -> float:
     goal = np.asarray(data["goal"], dtype=float)
     distance = float(np.linalg.norm(goal[:2] - start)) - horizontal_reach(goal[2])
     return max(distance, 0.0) / DRIVE_SPEED_LIMIT
+
+
+# The 8-connected grid's path is at most this much longer than the straight one.
+_GRID_DETOUR = 1.0 / math.cos(math.pi / 8)
+
+
+def route_time_lower_bound(data: dict, cell: float = 0.05) -> float | None:
+    """A lower bound on the time to goal (s) that counts the obstacles: the base's
+    shortest collision-free route to within the arm's reach of the goal (the
+    navigator's cost-to-go with no clearance penalty, divided by the 8-connected
+    grid's worst detour, 1.082), at top speed; at least `time_lower_bound`. None
+    when no route exists."""
+    start = (data["start"]["base_x"], data["start"]["base_y"])
+    nav = Navigator(BaseMap(_obstacles(data), 0.0, ROOM, cell), data["goal"],
+                    penalty=0.0, slack=0.0, only_from=start)
+    length = nav.cost_at(*start)
+    if not np.isfinite(length):
+        return None
+    return max(length / _GRID_DETOUR / DRIVE_SPEED_LIMIT, time_lower_bound(data))
 
 
 def _obstacles(data: dict) -> list[sc.Obstacle]:

@@ -10,6 +10,7 @@ from mmdrake import scenes
 from mmdrake.cli import main
 from mmdrake.diagram import build_diagram
 from mmdrake.robot import BASE_RADIUS
+from mmdrake.run import run_scenario
 from mmdrake.scenario import ScenarioError, load_scenario, point_in_obstacle
 
 SEEDS = range(60)
@@ -139,3 +140,19 @@ def test_goals_below_the_contact_free_height_are_unreachable():
         lows += low
         highs += not low
     assert lows and highs  # the generator draws both (goals from 0.4 m)
+
+
+def test_route_lower_bound_counts_the_obstacles_and_no_run_beats_it():
+    open_floor = scenes.scene_data(4, 0, "floor")
+    straight = scenes.time_lower_bound(open_floor)
+    assert scenes.route_time_lower_bound(open_floor) == pytest.approx(straight, rel=0.02)
+    blocked = 0
+    for seed in range(6):
+        data = scenes.scene_data(seed, 3, "floor")
+        route = scenes.route_time_lower_bound(data)
+        assert route >= scenes.time_lower_bound(data)
+        blocked += route > 1.1 * scenes.time_lower_bound(data)
+        result = run_scenario(scenes.make_scene(seed, 3, "floor"))
+        if result.status == "reached":
+            assert result.report["time_to_goal"] >= route
+    assert blocked >= 2  # three obstacles near the path often block it
