@@ -260,7 +260,7 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
         def navigator():
             waist = robot.q_upper[robot.q_index["waist"]] - cfg.joint_limits.margin
             return Navigator(BaseMap(s.obstacles, 0.0, max(s.room.size)), s.goal,
-                             waist_limit=waist)
+                             comfort=cfg.pilot.route_clearance, waist_limit=waist)
 
         pilot = builder.AddSystem(Pilot(
             cfg.pilot, robot, s.goal, progress=s.stop.stuck_progress,

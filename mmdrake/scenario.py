@@ -174,6 +174,7 @@ class PilotConfig:
     route_gain: float = 1.0
     route_goal_scale: float = 0.2
     route_lookahead: float = 1.0
+    route_clearance: float = 0.35
     route_progress: float = 0.05
     escape_noise: float = 1.0
     escape_avoid_past: float = 1.0
@@ -582,6 +583,7 @@ def validate(s: Scenario, source: str = "<scenario>") -> None:
             ("pilot.route_gain", c.pilot.route_gain, False),
             ("pilot.route_goal_scale", c.pilot.route_goal_scale, False),
             ("pilot.route_lookahead", c.pilot.route_lookahead, True),
+            ("pilot.route_clearance", c.pilot.route_clearance, True),
             ("pilot.route_progress", c.pilot.route_progress, True),
             ("pilot.max_routes", c.pilot.max_routes, False),
             ("pilot.escape_noise", c.pilot.escape_noise, False),

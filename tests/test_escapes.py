@@ -12,7 +12,7 @@ import pytest
 
 from mmdrake.run import run_scenario
 from mmdrake.scenario import load_scenario, scenario_from_data
-from tests.conftest import PAPER
+from tests.conftest import PAPER, ROOT
 
 
 def box(name, centre, size):
@@ -216,3 +216,17 @@ def test_method_paper_runs_exactly_as_published():
     assert a.status == "reached"
     for key in a.trajectory:
         assert np.array_equal(a.trajectory[key], b.trajectory[key]), key
+
+
+def test_the_pilot_pocket_scenario_file():
+    """diagrams/pilot_pocket.yaml: the paper's method is stuck in the pocket; the
+    default's pilot plans a route out and reaches the goal, contact-free."""
+    s = load_scenario(ROOT / "diagrams" / "pilot_pocket.yaml")
+    default = run_scenario(s)
+    s.controller.method = "paper"
+    paper = run_scenario(s)
+    assert paper.status == "stuck"
+    assert default.status == "reached", default.report
+    assert "route" in actions(default)
+    assert default.report["min_clearance"] > 0.0
+    assert default.report["min_self_clearance"] > 0.0
