@@ -38,6 +38,7 @@ import yaml
 
 from mmdrake import scenes
 from mmdrake.outputs import atomic_path, write_json, write_text
+from mmdrake.robot import DRIVE_SPEED_LIMIT
 from mmdrake.scenario import ScenarioError
 
 DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
@@ -382,6 +383,11 @@ def classify(status: str, reachable: bool) -> str | None:
     return "stuck" if status == "stuck" else "timeout"
 
 
+def _median(values):
+    values = [v for v in values if v is not None]
+    return statistics.median(values) if values else None
+
+
 def run_scene(task: SceneTask) -> dict:
     """Runs one scene and returns its outcome (plain data, JSON-ready).
 
@@ -416,6 +422,9 @@ def run_scene(task: SceneTask) -> dict:
     keep = np.unique(np.r_[np.arange(0, len(xy), PATH_STRIDE), len(xy) - 1]) \
         if len(xy) else np.zeros(0, dtype=int)
     ttg = r["time_to_goal"]
+    straight = lower * DRIVE_SPEED_LIMIT
+    steer = result.trajectory["rates"][:, 0] if len(q) else np.zeros(0)
+    limit = robot.rate_limits[0]
     clearance = r["min_clearance"]
     self_clearance = r["min_self_clearance"]
     out.update(
@@ -428,7 +437,10 @@ def run_scene(task: SceneTask) -> dict:
         min_clearance=clearance, closest=r["min_clearance_between"],
         detail=r.get("failure"), method=r.get("method"),
         final_error=r["final_error"], simulated_s=r["simulated_time"], steps=r["steps"],
-        path=np.round(xy[keep], 3).tolist(), wall_time=time.perf_counter() - t0)
+        path=np.round(xy[keep], 3).tolist(), wall_time=time.perf_counter() - t0,
+        path_ratio=r["base_path_length"] / straight if straight > 0 else None,
+        steer_saturated_s=float(np.sum(np.abs(steer) >= 0.99 * limit)
+                                * scenario.control_period))
     return out
 
 
@@ -584,6 +596,9 @@ def summarize(outcomes: list[dict]) -> list[dict]:
             "median_time_ratio": statistics.median(ratios) if ratios else None,
             "median_route_ratio": (statistics.median(route_ratios) if route_ratios
                                    else None),
+            "median_path_ratio": _median(o.get("path_ratio") for o in reached),
+            "median_steer_saturated_s": _median(o.get("steer_saturated_s")
+                                                for o in reached),
             "min_clearance": min(clear) if clear else None,
             "min_self_clearance": min(self_clear) if self_clear else None,
             "median_wall_s": statistics.median(o["wall_time"] for o in runs),
@@ -913,7 +928,10 @@ def markdown(report: dict, plots: dict | None = None) -> str:
                   "goal height, at the base's top speed 1.22 m/s), median over reached "
                   "runs; T/T_route: the same over a bound that counts the obstacles "
                   "(the base's shortest collision-free route to within the arm's "
-                  "reach, `scenes.route_time_lower_bound`). Failures: unreachable (the "
+                  "reach, `scenes.route_time_lower_bound`). Path ratio: the base's "
+                  "path length over the straight bound's distance; steering "
+                  "saturated: the time the wheels turn at their 75 deg/s limit "
+                  "(both medians over reached runs). Failures: unreachable (the "
                   "goal below the lowest height the arm reaches without touching the "
                   "base, or no collision-free base path to within reach of the goal), "
                   "stuck (a local minimum: no "
@@ -924,7 +942,8 @@ def markdown(report: dict, plots: dict | None = None) -> str:
             ["variant", "family", "K", "scenes", "reached", "reach rate",
              "reach rate of reachable", "success (reached, no contact)", "collisions",
              "self-contacts", "stuck", "timeout", "unreachable", "errors",
-             "median T/T_lb", "median T/T_route", "min clearance (m)",
+             "median T/T_lb", "median T/T_route", "median path ratio",
+             "median steering saturated (s)", "min clearance (m)",
              "min self-clearance (m)"],
             [[r["variant"], r["family"], r["k"], r["scenes"], r["reached"],
               f"{100 * r['reach_rate']:.0f}%",
@@ -933,6 +952,8 @@ def markdown(report: dict, plots: dict | None = None) -> str:
               r["success"], r["collisions"], r["self_contacts"], r["stuck"],
               r["timeout"], r["unreachable"], r["errors"],
               _f(r["median_time_ratio"], ".2f"), _f(r.get("median_route_ratio"), ".2f"),
+              _f(r.get("median_path_ratio"), ".2f"),
+              _f(r.get("median_steer_saturated_s"), ".1f"),
               _f(r["min_clearance"], ".3f"), _f(r["min_self_clearance"], ".3f")]
              for r in suite["summary"]])
         if "failures" in plots:
