@@ -262,6 +262,9 @@ def route_time_lower_bound(data: dict, cell: float = 0.05) -> float | None:
     return max(length / _GRID_DETOUR / DRIVE_SPEED_LIMIT, time_lower_bound(data))
 
 
+_SHAPES = {"Sphere": sc.Sphere, "Box": sc.Box, "Cylinder": sc.Cylinder}
+
+
 def _obstacles(data: dict) -> list[sc.Obstacle]:
     """The scene's obstacles as scenario dataclasses (for the navigator's map)."""
     out = []
@@ -270,9 +273,6 @@ def _obstacles(data: dict) -> list[sc.Obstacle]:
         shape = _SHAPES[ob["shape"]["__tag__"]](**fields)
         out.append(sc.Obstacle(name=ob["name"], shape=shape, position=ob["position"]))
     return out
-
-
-_SHAPES = {"Sphere": sc.Sphere, "Box": sc.Box, "Cylinder": sc.Cylinder}
 
 
 def arm_reachable(data: dict) -> bool:

@@ -113,8 +113,7 @@ class MoveToGoal(LeafSystem):
         self._standoff = float(standoff)
         self._standoff_radius = horizontal_reach(self._goal[2]) - float(standoff_slack)
         self._standoff_ramp = float(standoff_ramp)
-        self._standoff_body = np.array([robot.tip_body, robot.base_body])
-        self._standoff_p_BP = np.vstack([self._p_BP, np.zeros((1, 3))])
+        self._base_body = robot.base_body
         self._unwind = float(unwind)
         self._i_waist = robot.q_index["waist"]
         self._waist_limit = float(robot.q_upper[self._i_waist])
@@ -158,24 +157,25 @@ class MoveToGoal(LeafSystem):
         steer = 0.0
         if dx * dx + dy * dy > 1e-12:
             steer = self._steer_gain * wrap_angle(math.atan2(dy, dx) - q[self._i_steer])
-        body, p_BP, forces, torques, source = (
-            [self._body[0]], [self._p_BP[0]], [force], [np.zeros(3)], ["goal"])
+        zero = np.zeros(3)
+        body, forces, torques, source = [self._body[0]], [force], [zero], ["goal"]
         r = math.hypot(dx, dy)
         if self._standoff > 0.0 and 1e-9 < r < self._standoff_radius:
             push = self._standoff * min(1.0, (self._standoff_radius - r)
                                         / self._standoff_ramp) / r
-            body.append(self._standoff_body[1])
-            p_BP.append(np.zeros(3))
+            body.append(self._base_body)
             forces.append(np.array([-push * dx, -push * dy, 0.0]))
-            torques.append(np.zeros(3))
+            torques.append(zero)
             source.append("standoff")
         turn = self._unwind_torque(context, q, dx, dy) if self._unwind > 0.0 else 0.0
         if turn:
             body += self._waist_bodies
-            p_BP += [np.zeros(3), np.zeros(3)]
-            forces += [np.zeros(3), np.zeros(3)]
+            forces += [zero, zero]
             torques += [np.array([0.0, 0.0, turn]), np.array([0.0, 0.0, -turn])]
             source += ["unwind", "unwind"]
+        # Only the tip's row has a point off its body's origin.
+        p_BP = np.zeros((len(body), 3))
+        p_BP[0] = self._p_BP[0]
         output.set_value(PseudoWrenches(
             body=body, p_BP=p_BP, force=forces, torque=torques, source=source,
             steer=steer, steer_by_source={"goal": steer}))
