@@ -23,8 +23,10 @@ case of failure." Here:
   (`navigator.Navigator`, on the scenario's obstacle map) and hands its waypoints
   to the move-to-waypoint schema, the goal's pull cut to `route_goal_scale`, until
   the base is within the arm's reach of the goal (at most `max_routes` routes a
-  run). When there is no route, or the final approach or the route stalls too, it
-  switches the escape schemas on (noise and avoid-past, paper 2.3); if that does
+  run, none shorter than `route_min`: a base that near the goal's reach is not what
+  holds the arm back, and such routes only end where they began). When there is no
+  route, or the final approach or the route stalls too, it switches the escape
+  schemas on (noise and avoid-past, paper 2.3); if that does
   not get it going within `follow_after` seconds it follows the obstacles' boundary
   (the goal's pull cut to `follow_goal_scale`, circulation raised by
   `follow_circulation`, its sense held: the reactive form of a bug algorithm,
@@ -231,7 +233,7 @@ class Pilot(LeafSystem):
         bx, by = self._position_port.Eval(context)[self._i_xy]
         cost = nav.cost_at(bx, by)
         waypoint = nav.waypoint(bx, by, self._config.route_lookahead)
-        if not np.isfinite(cost) or cost == 0.0 or waypoint is None:
+        if not np.isfinite(cost) or cost < self._config.route_min or waypoint is None:
             return False
         x[S["stage"]], x[S["routes"]] = ROUTE, x[S["routes"]] + 1
         x[S["route_best"]], x[S["route_time"]] = cost, t

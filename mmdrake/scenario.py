@@ -176,6 +176,7 @@ class PilotConfig:
     route_lookahead: float = 1.0
     route_clearance: float = 0.35
     route_progress: float = 0.05
+    route_min: float = 0.3
     escape_noise: float = 1.0
     escape_avoid_past: float = 1.0
     follow_after: float = 4.0
@@ -585,6 +586,7 @@ def validate(s: Scenario, source: str = "<scenario>") -> None:
             ("pilot.route_lookahead", c.pilot.route_lookahead, True),
             ("pilot.route_clearance", c.pilot.route_clearance, True),
             ("pilot.route_progress", c.pilot.route_progress, True),
+            ("pilot.route_min", c.pilot.route_min, False),
             ("pilot.max_routes", c.pilot.max_routes, False),
             ("pilot.escape_noise", c.pilot.escape_noise, False),
             ("pilot.escape_avoid_past", c.pilot.escape_avoid_past, False),

@@ -203,6 +203,22 @@ def test_the_pilot_reports_failure_for_an_unreachable_goal():
     assert r.report["min_clearance"] > 0.0
 
 
+def test_the_pilot_gives_up_on_a_goal_too_low_for_the_arm():
+    """A goal just below the lowest height the arm reaches without touching the base,
+    in open floor: the base gets there, the arm stalls a few centimetres short.
+    The pilot plans no route (the base is at the goal's reach already: a route
+    shorter than `route_min` would end where it began) and gives up cleanly."""
+    data = {"start": START, "goal": [2.6, 2.5, 0.43], "obstacles": [],
+            "duration": 40.0}
+    r = run_scenario(scenario_from_data(data, "too_low"))
+    assert r.status == "stuck"
+    assert "pilot gave up" in r.report["failure"]
+    assert r.report["stopped_at"] < 30.0
+    actions = [e["action"] for e in r.report["pilot_events"]]
+    assert "route" not in actions and actions[-1] == "gave up"
+    assert r.report["min_self_clearance"] > 0.0
+
+
 def test_method_paper_runs_exactly_as_published():
     """`method: paper` ignores every beyond-the-paper field: fig5 with all of them
     switched on still gives the published method's trajectory, bit for bit."""
