@@ -418,11 +418,15 @@ class AvoidStaticObstacles(LeafSystem):
 
     def _circulation_gain(self, context) -> tuple[float, bool]:
         """(gain, following): the gain, scaled by the pilot's input when connected;
-        a scale above 1 is the pilot's boundary following, which keeps the sense."""
+        a scale above 1 is the pilot's boundary following, which keeps the sense
+        and, with `circulation` 0 (off), switches it on at the scale itself."""
         if self._scale_port is None or not self._scale_port.HasValue(context):
             return self._circulation, False
         scale = self._scale_port.Eval(context)[0]
-        return self._circulation * scale if self._circulation else scale, scale > 1.0
+        following = scale > 1.0
+        if self._circulation:
+            return self._circulation * scale, following
+        return (scale if following else 0.0), following
 
     def _update_sense(self, context, discrete_state):
         sense = context.get_discrete_state(self._sense).get_value()[0]
