@@ -32,6 +32,15 @@ class PseudoWrench:
     source: str = ""
 
 
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
+
+
+_EMPTY_ROWS = (_read_only(np.zeros(0, dtype=np.int64)), _read_only(np.zeros((0, 3))),
+               _read_only(np.zeros((0, 3))), _read_only(np.zeros((0, 3))))
+
+
 class PseudoWrenches:
     """A schema's output: pseudo-wrenches, a steering pseudo-torque, a halt flag.
 
@@ -51,12 +60,17 @@ class PseudoWrenches:
     def __init__(self, body=(), p_BP=(), force=(), torque=(), source=(),
                  steer: float = 0.0, steer_by_source: dict | None = None,
                  halt: bool = False):
-        self.body = np.asarray(body, dtype=np.int64).reshape(-1)
-        n = self.body.size
-        self.p_BP = np.asarray(p_BP, dtype=float).reshape(n, 3)
-        self.force = np.asarray(force, dtype=float).reshape(n, 3)
-        self.torque = np.asarray(torque, dtype=float).reshape(n, 3)
-        self.source = list(source) if len(source) else [""] * n
+        if not len(body):
+            self.body, self.p_BP, self.force, self.torque = _EMPTY_ROWS
+            self.source = []
+            n = 0
+        else:
+            self.body = np.asarray(body, dtype=np.int64).reshape(-1)
+            n = self.body.size
+            self.p_BP = np.asarray(p_BP, dtype=float).reshape(n, 3)
+            self.force = np.asarray(force, dtype=float).reshape(n, 3)
+            self.torque = np.asarray(torque, dtype=float).reshape(n, 3)
+            self.source = list(source) if len(source) else [""] * n
         if len(self.source) != n:
             raise ValueError(f"{len(self.source)} sources for {n} wrenches")
         self.steer = float(steer)
@@ -80,7 +94,7 @@ class PseudoWrenches:
         """The linear sum of several schemas' outputs (paper 4.2)."""
         live = [b for b in bundles if len(b) or b.steer or b.halt]
         if len(live) <= 1:
-            return live[0] if live else PseudoWrenches()
+            return live[0] if live else NO_WRENCHES
         bundles = live
         steer_by_source: dict[str, float] = {}
         for b in bundles:
@@ -96,3 +110,8 @@ class PseudoWrenches:
             steer_by_source=steer_by_source,
             halt=any(b.halt for b in bundles),
         )
+
+
+NO_WRENCHES = PseudoWrenches()
+"""The empty bundle, shared: what a schema with nothing to say outputs (treat it, like
+every bundle a port holds, as read-only)."""

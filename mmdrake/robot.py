@@ -85,8 +85,8 @@ class GeometryInfo:
     kind: "limb" (cylindrical field about a limb's axis) or "joint" (spherical field
     about a joint), from the geometry's name in the model file.
     body: index of the body it is attached to.
-    X_BG: its pose in the body frame; p_GBo: the body origin (the limb's joint) in
-    the geometry frame.
+    X_BG: its pose in the body frame, p_BG its translation (cached for the control
+    step); p_GBo: the body origin (the limb's joint) in the geometry frame.
     """
 
     name: str
@@ -94,6 +94,7 @@ class GeometryInfo:
     body: int
     X_BG: object
     p_GBo: np.ndarray
+    p_BG: np.ndarray
 
 
 class RobotModel:
@@ -143,7 +144,8 @@ class RobotModel:
                 X_BG = inspector.GetPoseInFrame(gid)
                 out[gid] = GeometryInfo(name=name, kind=kind, body=int(body_index),
                                         X_BG=X_BG,
-                                        p_GBo=X_BG.inverse().translation().copy())
+                                        p_GBo=X_BG.inverse().translation().copy(),
+                                        p_BG=X_BG.translation().copy())
         return out
 
 

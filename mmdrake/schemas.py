@@ -26,7 +26,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from mmdrake.pseudo_wrench import PseudoWrenches
+from mmdrake.pseudo_wrench import NO_WRENCHES, PseudoWrenches
 from mmdrake.robot import ARM_JOINTS, RobotModel, horizontal_reach
 
 
@@ -277,6 +277,10 @@ class Proximity:
         return self.distance[k], self.part[k], self.obstacle[k]
 
 
+_ZERO = np.zeros(3)
+_ZERO.flags.writeable = False
+
+
 def _cross(a, b) -> np.ndarray:
     """a x b for 3-vectors, without numpy.cross's per-call overhead."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
@@ -444,7 +448,7 @@ class AvoidStaticObstacles(LeafSystem):
         info = self._infos[gid]
         R_WG = query.GetPoseInWorld(gid).rotation()
         out[0].append(info.body)
-        out[1].append(np.zeros(3))
+        out[1].append(_ZERO)
         out[2].append(f)
         out[3].append(_cross(R_WG.multiply(p_GC - info.p_GBo), f))
 
@@ -452,7 +456,7 @@ class AvoidStaticObstacles(LeafSystem):
         prox = self._proximity_port.Eval(context)
         has_self = self._self_profile is not None and prox.self_distance
         if not len(prox) and not has_self:
-            output.set_value(PseudoWrenches())
+            output.set_value(NO_WRENCHES)
             return
         query = self._query_port.Eval(context)
         steer_angle = self._position_port.Eval(context)[self._i_steer]
@@ -481,9 +485,9 @@ class AvoidStaticObstacles(LeafSystem):
             source.append(key)
             if info.kind == "joint":
                 body.append(info.body)
-                p_BP.append(info.X_BG.translation())
+                p_BP.append(info.p_BG)
                 force.append(f)
-                torque.append(np.zeros(3))
+                torque.append(_ZERO)
             else:
                 self._limb_wrench(query, gid, prox.p_GC[k], f, rows)
             if info.body == self._base_body and (n_away[0] or n_away[1]):
@@ -566,7 +570,7 @@ class Noise(LeafSystem):
     def _calc(self, context, output):
         gain = _gain_with_extra(self._gain, self._extra_port, context)
         if gain == 0.0:
-            output.set_value(PseudoWrenches())
+            output.set_value(NO_WRENCHES)
             return
         a = self.direction(context.get_time())
         steer = self._steer_gain * wrap_angle(
@@ -622,7 +626,7 @@ class AvoidPast(LeafSystem):
         n = int(x[-1]) - self._ignore
         gain = _gain_with_extra(self._gain, self._extra_port, context)
         if n <= 0 or gain == 0.0:
-            output.set_value(PseudoWrenches())
+            output.set_value(NO_WRENCHES)
             return
         points = x[:-1].reshape(self._memory, 2)[-int(x[-1]):-self._ignore]
         q = self._position_port.Eval(context)
@@ -630,7 +634,7 @@ class AvoidPast(LeafSystem):
         r = np.linalg.norm(d, axis=1)
         near = (r < self._radius) & (r > 1e-9)
         if not near.any():
-            output.set_value(PseudoWrenches())
+            output.set_value(NO_WRENCHES)
             return
         f = (gain * (self._radius - r[near]) / self._radius / r[near]) @ d[near]
         steer = self._steer_gain * (np.linalg.norm(f) / gain) * wrap_angle(
@@ -666,7 +670,7 @@ class MoveToWaypoint(LeafSystem):
         dx, dy = wx - q[self._i_xy[0]], wy - q[self._i_xy[1]]
         r = math.hypot(dx, dy)
         if gain == 0.0 or r < 1e-9:
-            output.set_value(PseudoWrenches())
+            output.set_value(NO_WRENCHES)
             return
         steer = self._steer_gain * wrap_angle(math.atan2(dy, dx) - q[self._i_steer])
         output.set_value(PseudoWrenches(

@@ -306,3 +306,19 @@ def test_circulation_zero_is_off_with_the_pilot_on_until_it_follows_a_boundary()
     assert on > 0.0
     assert circulation(0.0, 3.0) == pytest.approx(3.0 * on)
     assert circulation(1.0, 3.0) == pytest.approx(3.0 * on)
+
+
+def test_the_shared_empty_bundle_cannot_be_changed_and_sums_to_nothing():
+    """Schemas with nothing to say share one empty bundle; it must stay empty."""
+    from mmdrake.pseudo_wrench import NO_WRENCHES
+
+    assert len(NO_WRENCHES) == 0 and NO_WRENCHES.steer == 0.0 and not NO_WRENCHES.halt
+    for rows in (NO_WRENCHES.body, NO_WRENCHES.p_BP, NO_WRENCHES.force,
+                 NO_WRENCHES.torque):
+        with pytest.raises(ValueError):
+            rows[...] = 1
+    w = PseudoWrenches(body=[1], p_BP=[[0, 0, 0]], force=[[1, 2, 3]],
+                       torque=[[0, 0, 0]], source=["a"], steer=0.5)
+    total = PseudoWrenches.concatenate([NO_WRENCHES, w, PseudoWrenches()])
+    assert total is w
+    assert len(PseudoWrenches.concatenate([NO_WRENCHES, PseudoWrenches()])) == 0
