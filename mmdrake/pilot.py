@@ -13,7 +13,9 @@ case of failure." Here:
 - `Pilot`, a LeafSystem in the diagram, watches the end effector's progress toward
   the goal. When it stalls for `patience` seconds with the waist held at its limit
   and the goal's bearing past it, it has the waist turn the long way round
-  (move-to-goal's unwinding). Within `final_range` of the goal,
+  (move-to-goal's unwinding, at most `max_unwinds` times a run; the arm points the
+  opposite way to the waist while the shoulder leans back, which the bearing
+  check counts). Within `final_range` of the goal,
   the stall is the arm's, not the base's: the goal is beside an obstacle or low by
   the base, and the repulsive fields (obstacles, self, joint limits) balance the
   goal's constant pull. It then makes a final approach: the fields are scaled by
@@ -99,14 +101,14 @@ class Pilot(LeafSystem):
     State (`_S` names the entries): the stage; the best goal distance and its time;
     the best distance and the time when the escapes went on; the time spent
     escaping in all; the best route cost-to-go and its time; the routes started;
-    the waypoint. While escaping, only progress of `resume_progress` counts (noise
-    alone makes small gains); a run that has spent `give_up_after` seconds escaping
-    ends.
+    the waypoint; the unwindings started. While escaping, only progress of
+    `resume_progress` counts (noise alone makes small gains); a run that has spent
+    `give_up_after` seconds escaping ends.
     """
 
     _S = {name: i for i, name in enumerate((
         "stage", "best", "best_time", "escape_best", "escape_start", "escaped",
-        "route_best", "route_time", "routes", "wx", "wy"))}
+        "route_best", "route_time", "routes", "wx", "wy", "unwinds"))}
 
     def __init__(self, config: sc.PilotConfig, robot: RobotModel, goal, *,
                  navigator: Callable[[], Navigator | None] | None = None,
@@ -116,6 +118,7 @@ class Pilot(LeafSystem):
         self._config = config
         self._goal = np.asarray(goal, dtype=float)
         self._i_waist = robot.q_index["waist"]
+        self._i_shoulder = robot.q_index["shoulder"]
         self._waist_limit = float(robot.q_upper[self._i_waist])
         self._waist_pinned = self._waist_limit - float(waist_margin)
         self._progress = float(progress)
@@ -178,9 +181,11 @@ class Pilot(LeafSystem):
                 self._escape(x, t, f"the waist did not come round in "
                              f"{2.0 * cfg.patience:.1f} s: noise and avoid-past on")
         elif (stage in (NOMINAL, FINAL) and stalled
+              and x[S["unwinds"]] < cfg.max_unwinds
               and abs(self._position_port.Eval(context)[self._i_waist])
               >= self._waist_pinned and self._waist_detour(context)):
             x[S["stage"]], x[S["route_time"]] = UNWIND, t
+            x[S["unwinds"]] += 1
             self.log(t, "unwind", f"no progress for {cfg.patience:.1f} s, the waist "
                      "held at its limit with the goal's bearing past it: the waist "
                      "turns the long way round")
@@ -215,7 +220,8 @@ class Pilot(LeafSystem):
     def _waist_detour(self, context) -> float:
         q = self._position_port.Eval(context)
         dx, dy = self._goal[:2] - q[self._i_xy]
-        return waist_detour(q[self._i_waist], math.atan2(dy, dx), self._waist_limit)
+        return waist_detour(q[self._i_waist], math.atan2(dy, dx), self._waist_limit,
+                            shoulder=q[self._i_shoulder])
 
     def _escape(self, x, t, reason: str):
         S = self._S

@@ -170,6 +170,7 @@ class PilotConfig:
     final_range: float = 0.25
     final_repulsion: float = 0.1
     max_routes: int = 3
+    max_unwinds: int = 2
     plan_first: bool = False
     route_gain: float = 1.0
     route_goal_scale: float = 0.2
@@ -588,6 +589,7 @@ def validate(s: Scenario, source: str = "<scenario>") -> None:
             ("pilot.route_progress", c.pilot.route_progress, True),
             ("pilot.route_min", c.pilot.route_min, False),
             ("pilot.max_routes", c.pilot.max_routes, False),
+            ("pilot.max_unwinds", c.pilot.max_unwinds, False),
             ("pilot.escape_noise", c.pilot.escape_noise, False),
             ("pilot.escape_avoid_past", c.pilot.escape_avoid_past, False),
             ("pilot.follow_after", c.pilot.follow_after, True),

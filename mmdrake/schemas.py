@@ -36,11 +36,15 @@ def wrap_angle(a: float) -> float:
 
 
 def waist_detour(waist: float, bearing: float, limit: float,
-                 tolerance: float = 0.2) -> float:
-    """+1 or -1, the way the waist must turn to point at `bearing` (rad, world
-    frame: the base never turns) when the short way crosses the blind sector beyond
-    its limits (+-`limit`); 0 when the short way is open or the waist is within
-    `tolerance` of the bearing."""
+                 tolerance: float = 0.2, shoulder: float = 0.0) -> float:
+    """+1 or -1, the way the waist must turn to point the arm at `bearing` (rad,
+    world frame: the base never turns) when the short way crosses the blind sector
+    beyond its limits (+-`limit`); 0 when the short way is open or the waist is
+    within `tolerance` of where it must go. The arm points along the waist while
+    the shoulder leans forward (>= 0) and the opposite way while it leans back,
+    reaching over the top: the waist must then point at the bearing + pi."""
+    if shoulder < 0.0:
+        bearing = wrap_angle(bearing + math.pi)
     target = min(max(bearing, -limit), limit)
     short = wrap_angle(bearing - waist)
     if abs(target - waist) < tolerance or (short > 0) == (target > waist):
@@ -116,6 +120,7 @@ class MoveToGoal(LeafSystem):
         self._base_body = robot.base_body
         self._unwind = float(unwind)
         self._i_waist = robot.q_index["waist"]
+        self._i_shoulder = robot.q_index["shoulder"]
         self._waist_limit = float(robot.q_upper[self._i_waist])
         waist = robot.plant.GetJointByName("waist", robot.instance)
         self._waist_bodies = [int(waist.child_body().index()),
@@ -190,7 +195,8 @@ class MoveToGoal(LeafSystem):
         if scale == 0.0 or dx * dx + dy * dy < 1e-12:
             return 0.0
         return scale * self._unwind * waist_detour(
-            q[self._i_waist], math.atan2(dy, dx), self._waist_limit)
+            q[self._i_waist], math.atan2(dy, dx), self._waist_limit,
+            shoulder=q[self._i_shoulder])
 
 
 class RepulsionProfile:

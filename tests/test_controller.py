@@ -268,6 +268,12 @@ def test_waist_detour_turns_the_long_way_only_across_the_blind_sector():
     assert waist_detour(0.5, 2.0, limit) == 0.0     # the short way is open
     assert waist_detour(-2.9, -2.0, limit) == 0.0
     assert waist_detour(3.0, np.pi, limit) == 0.0   # as near as the limit allows
+    # The shoulder leaning back points the arm opposite to the waist: a goal at
+    # bearing -0.5 is then reached with the waist at -0.5 - pi, past the limit,
+    # so from -3.0 the waist goes the long way (+); leaning forward it is open.
+    assert waist_detour(-3.0, -0.5, limit, shoulder=-1.6) == 1.0
+    assert waist_detour(-3.0, -0.5, limit, shoulder=1.6) == 0.0
+    assert waist_detour(2.6, -0.5, limit, shoulder=-1.6) == 0.0  # already there
     built = _built({"start": {"base_x": 2.5, "base_y": 2.5, "waist": -2.9,
                               "shoulder": 0.8},
                     "goal": [2.5 + 0.5 * float(np.cos(2.9)), 2.5 + 0.5 * float(np.sin(2.9)),

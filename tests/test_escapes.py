@@ -156,6 +156,29 @@ def test_unwinding_brings_the_waist_round_the_long_way():
     assert on.report["min_clearance"] > 0.0
 
 
+# A goal just beyond a tall crate (mixed-family suite scene s51, K = 1): the base
+# goes round the crate and the arm, reaching back over the top (shoulder < 0),
+# winds the waist into its limit.
+BEHIND_OVER = {"start": {"base_x": 6.6546, "base_y": 2.8428, "steer": -1.54,
+                         "waist": -0.6, "shoulder": 0.15, "elbow": 0.3,
+                         "wrist_tilt": 0.3},
+               "goal": [6.053, 5.442, 0.5084], "room": {"size": [8.0, 8.0]},
+               "obstacles": [box("crate", [5.8505, 4.8795, 0.599],
+                                 [0.4768, 0.431, 1.198])]}
+
+
+def test_unwinding_counts_an_arm_reaching_back_over_the_top():
+    off = run_scenario(scenario_from_data(
+        {**BEHIND_OVER, "controller": {"pilot": {"max_unwinds": 0}}}, "over"))
+    on = run_scenario(scenario_from_data(BEHIND_OVER, "over"))
+    assert off.status != "reached", off.report
+    assert on.status == "reached", on.report
+    assert "unwind" in actions(on)
+    shoulder = on.built.robot.q_index["shoulder"]
+    assert on.trajectory["q"][:, shoulder].min() < 0.0  # it did reach back
+    assert on.report["min_clearance"] > 0.0
+
+
 def test_self_avoidance_keeps_a_low_goal_near_the_base_contact_free():
     data = {"start": {"base_x": 2.5, "base_y": 2.5}, "goal": [3.0, 2.5, 0.47],
             "duration": 20.0}
