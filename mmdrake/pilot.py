@@ -14,7 +14,7 @@ case of failure." Here:
   the goal. When it stalls for `patience` seconds with the waist held at its limit
   and the goal's bearing past it, it has the waist turn the long way round
   (move-to-goal's unwinding, at most `max_unwinds` times a run; the arm points the
-  opposite way to the waist while the shoulder leans back, which the bearing
+  opposite way to the waist while it leans back over the top, which the bearing
   check counts). Within `final_range` of the goal,
   the stall is the arm's, not the base's: the goal is beside an obstacle or low by
   the base, and the repulsive fields (obstacles, self, joint limits) balance the
@@ -25,16 +25,17 @@ case of failure." Here:
   (`navigator.Navigator`, on the scenario's obstacle map) and hands its waypoints
   to the move-to-waypoint schema, the goal's pull cut to `route_goal_scale`, until
   the base is within the arm's reach of the goal (at most `max_routes` routes a
-  run, none shorter than `route_min`: a base that near the goal's reach is not what
-  holds the arm back, and such routes only end where they began). When there is no
-  route, or the final approach or the route stalls too, it switches the escape
-  schemas on (noise and avoid-past, paper 2.3); if that does
-  not get it going within `follow_after` seconds it follows the obstacles' boundary
-  (the goal's pull cut to `follow_goal_scale`, circulation raised by
-  `follow_circulation`, its sense held: the reactive form of a bug algorithm,
-  which gets out of pockets); it goes back to nominal once progress resumes, and
-  once the escapes have been on for `give_up_after` seconds in all, ends the run as
-  failed instead of letting it run to the time limit.
+  run, none whose penalised cost-to-go is below `route_min`: a base that near the
+  goal's reach is not what holds the arm back, and such routes only end where they
+  began). When there is no route, or the final approach or the route stalls too,
+  it switches the escape schemas on (noise and avoid-past, paper 2.3); if that
+  does not get it going within `follow_after` seconds it follows the obstacles'
+  boundary (the goal's pull cut to `follow_goal_scale`, circulation raised by
+  `follow_circulation`, or set to it when the scenario has it off, its sense held:
+  the reactive form of a bug algorithm, which gets out of pockets); it goes back
+  to nominal once progress resumes, and once the escapes have been on for
+  `give_up_after` seconds in all, ends the run as failed instead of letting it run
+  to the time limit.
   Every decision is an event with its time, for the run report and the recording.
 """
 
@@ -50,7 +51,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from mmdrake import scenario as sc
 from mmdrake.damping import PiecewiseLinear
 from mmdrake.navigator import Navigator
-from mmdrake.robot import RobotModel
+from mmdrake.robot import RobotModel, arm_reach
 from mmdrake.schemas import waist_detour
 
 NOMINAL, ESCAPING, FOLLOWING, FAILED, FINAL, ROUTE, UNWIND = (
@@ -118,7 +119,7 @@ class Pilot(LeafSystem):
         self._config = config
         self._goal = np.asarray(goal, dtype=float)
         self._i_waist = robot.q_index["waist"]
-        self._i_shoulder = robot.q_index["shoulder"]
+        self._i_bend = [robot.q_index[n] for n in ("shoulder", "elbow", "wrist_tilt")]
         self._waist_limit = float(robot.q_upper[self._i_waist])
         self._waist_pinned = self._waist_limit - float(waist_margin)
         self._progress = float(progress)
@@ -221,7 +222,7 @@ class Pilot(LeafSystem):
         q = self._position_port.Eval(context)
         dx, dy = self._goal[:2] - q[self._i_xy]
         return waist_detour(q[self._i_waist], math.atan2(dy, dx), self._waist_limit,
-                            shoulder=q[self._i_shoulder])
+                            reach=arm_reach(*q[self._i_bend]))
 
     def _escape(self, x, t, reason: str):
         S = self._S
@@ -239,7 +240,8 @@ class Pilot(LeafSystem):
         bx, by = self._position_port.Eval(context)[self._i_xy]
         cost = nav.cost_at(bx, by)
         waypoint = nav.waypoint(bx, by, self._config.route_lookahead)
-        if not np.isfinite(cost) or cost < self._config.route_min or waypoint is None:
+        if (not np.isfinite(cost) or cost <= 0.0 or cost < self._config.route_min
+                or waypoint is None):
             return False
         x[S["stage"]], x[S["routes"]] = ROUTE, x[S["routes"]] + 1
         x[S["route_best"]], x[S["route_time"]] = cost, t

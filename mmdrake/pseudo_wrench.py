@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Iterator
+from types import MappingProxyType
 
 import numpy as np
 
@@ -60,9 +61,9 @@ class PseudoWrenches:
     def __init__(self, body=(), p_BP=(), force=(), torque=(), source=(),
                  steer: float = 0.0, steer_by_source: dict | None = None,
                  halt: bool = False):
-        if not len(body):
+        if not (len(body) or len(p_BP) or len(force) or len(torque)):
             self.body, self.p_BP, self.force, self.torque = _EMPTY_ROWS
-            self.source = []
+            self.source = ()
             n = 0
         else:
             self.body = np.asarray(body, dtype=np.int64).reshape(-1)
@@ -113,5 +114,6 @@ class PseudoWrenches:
 
 
 NO_WRENCHES = PseudoWrenches()
+NO_WRENCHES.steer_by_source = MappingProxyType({})
 """The empty bundle, shared: what a schema with nothing to say outputs (treat it, like
 every bundle a port holds, as read-only)."""

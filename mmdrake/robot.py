@@ -47,6 +47,15 @@ MIN_CONTACT_FREE_GOAL_HEIGHT = 0.445  # m
 # m apart in most poses (the elbow and the turret, the upper arm and the base), are
 # left out: SceneGraph would compute them at every step for nothing (measured:
 # 13 pairs cost about 100 us of the control step).
+def arm_reach(shoulder: float, elbow: float, wrist_tilt: float) -> float:
+    """The tip's signed horizontal distance from the waist axis along the waist's
+    direction (m): negative when the arm leans back over the top, pointing the
+    opposite way to the waist (the paper's chain, 3.1: the links L4, L5, L6 in the
+    waist's vertical plane)."""
+    return (L4 * math.sin(shoulder) + L5 * math.sin(shoulder + elbow)
+            + L6 * math.sin(shoulder + elbow + wrist_tilt))
+
+
 def horizontal_reach(z: float) -> float:
     """How far from the base axis the gripper tip can reach at height z (m): the
     arm stretched from the shoulder, on the base axis (paper 5.1's 26 in)."""

@@ -27,7 +27,7 @@ from pydrake.geometry import QueryObject
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from mmdrake.pseudo_wrench import NO_WRENCHES, PseudoWrenches
-from mmdrake.robot import ARM_JOINTS, RobotModel, horizontal_reach
+from mmdrake.robot import ARM_JOINTS, RobotModel, arm_reach, horizontal_reach
 
 
 def wrap_angle(a: float) -> float:
@@ -35,15 +35,19 @@ def wrap_angle(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
+REACHING_BACK = 0.05  # m: an arm whose tip is this far behind the waist axis
+
+
 def waist_detour(waist: float, bearing: float, limit: float,
-                 tolerance: float = 0.2, shoulder: float = 0.0) -> float:
+                 tolerance: float = 0.2, reach: float = 1.0) -> float:
     """+1 or -1, the way the waist must turn to point the arm at `bearing` (rad,
     world frame: the base never turns) when the short way crosses the blind sector
     beyond its limits (+-`limit`); 0 when the short way is open or the waist is
-    within `tolerance` of where it must go. The arm points along the waist while
-    the shoulder leans forward (>= 0) and the opposite way while it leans back,
-    reaching over the top: the waist must then point at the bearing + pi."""
-    if shoulder < 0.0:
+    within `tolerance` of where it must go. `reach` is `robot.arm_reach`: an arm
+    reaching back over the top (reach < -REACHING_BACK) points opposite to the
+    waist, which must then point at the bearing + pi; an arm nearly upright keeps
+    the waist's own direction, so the target does not flip as it passes upright."""
+    if reach < -REACHING_BACK:
         bearing = wrap_angle(bearing + math.pi)
     target = min(max(bearing, -limit), limit)
     short = wrap_angle(bearing - waist)
@@ -120,7 +124,7 @@ class MoveToGoal(LeafSystem):
         self._base_body = robot.base_body
         self._unwind = float(unwind)
         self._i_waist = robot.q_index["waist"]
-        self._i_shoulder = robot.q_index["shoulder"]
+        self._i_bend = [robot.q_index[n] for n in ("shoulder", "elbow", "wrist_tilt")]
         self._waist_limit = float(robot.q_upper[self._i_waist])
         waist = robot.plant.GetJointByName("waist", robot.instance)
         self._waist_bodies = [int(waist.child_body().index()),
@@ -196,7 +200,7 @@ class MoveToGoal(LeafSystem):
             return 0.0
         return scale * self._unwind * waist_detour(
             q[self._i_waist], math.atan2(dy, dx), self._waist_limit,
-            shoulder=q[self._i_shoulder])
+            reach=arm_reach(*q[self._i_bend]))
 
 
 class RepulsionProfile:

@@ -8,7 +8,7 @@ from mmdrake.damping import PiecewiseLinear
 from mmdrake.diagram import build_diagram
 from mmdrake.move_robot import MoveRobot
 from mmdrake.pseudo_wrench import PseudoWrenches
-from mmdrake.robot import BASE_RADIUS, RATES, horizontal_reach, make_robot_plant
+from mmdrake.robot import BASE_RADIUS, RATES, arm_reach, horizontal_reach, make_robot_plant
 from mmdrake.scenario import scenario_from_data
 from mmdrake.schemas import waist_detour
 
@@ -261,7 +261,7 @@ def test_standoff_pushes_a_crowding_base_out_to_the_arms_reach():
         np.testing.assert_allclose(row.force, [-expected, 0.0, 0.0], atol=1e-9)
 
 
-def test_waist_detour_turns_the_long_way_only_across_the_blind_sector():
+def test_waist_detour_turns_the_long_way_only_across_the_blind_sector(robot):
     limit = 3.054
     assert waist_detour(-2.9, 2.9, limit) == 1.0    # short way crosses +-pi
     assert waist_detour(2.9, -2.9, limit) == -1.0
@@ -271,9 +271,20 @@ def test_waist_detour_turns_the_long_way_only_across_the_blind_sector():
     # The shoulder leaning back points the arm opposite to the waist: a goal at
     # bearing -0.5 is then reached with the waist at -0.5 - pi, past the limit,
     # so from -3.0 the waist goes the long way (+); leaning forward it is open.
-    assert waist_detour(-3.0, -0.5, limit, shoulder=-1.6) == 1.0
-    assert waist_detour(-3.0, -0.5, limit, shoulder=1.6) == 0.0
-    assert waist_detour(2.6, -0.5, limit, shoulder=-1.6) == 0.0  # already there
+    assert waist_detour(-3.0, -0.5, limit, reach=-0.4) == 1.0
+    assert waist_detour(-3.0, -0.5, limit, reach=0.4) == 0.0
+    assert waist_detour(2.6, -0.5, limit, reach=-0.4) == 0.0  # already there
+    # Nearly upright the arm keeps the waist's direction: no flip at reach 0.
+    assert waist_detour(-3.0, -0.5, limit, reach=-0.01) == 0.0
+    # arm_reach is the tip's distance along the waist's direction (FK).
+    ctx = robot.plant.CreateDefaultContext()
+    q = np.zeros(robot.nq)
+    for shoulder, elbow, tilt in ((0.5, 0.3, 0.2), (-0.1, 1.2, 0.3), (-1.6, -0.8, 0.1)):
+        q[[robot.q_index[n] for n in ("shoulder", "elbow", "wrist_tilt")]] = (
+            shoulder, elbow, tilt)
+        robot.plant.SetPositions(ctx, q)
+        tip = robot.tip_frame.CalcPoseInWorld(ctx).translation()
+        assert arm_reach(shoulder, elbow, tilt) == pytest.approx(tip[0], abs=1e-12)
     built = _built({"start": {"base_x": 2.5, "base_y": 2.5, "waist": -2.9,
                               "shoulder": 0.8},
                     "goal": [2.5 + 0.5 * float(np.cos(2.9)), 2.5 + 0.5 * float(np.sin(2.9)),
@@ -323,6 +334,12 @@ def test_the_shared_empty_bundle_cannot_be_changed_and_sums_to_nothing():
                  NO_WRENCHES.torque):
         with pytest.raises(ValueError):
             rows[...] = 1
+    with pytest.raises(AttributeError):
+        NO_WRENCHES.source.append("x")
+    with pytest.raises(TypeError):
+        NO_WRENCHES.steer_by_source["x"] = 1.0
+    with pytest.raises(ValueError):  # rows without bodies are still an error
+        PseudoWrenches(force=[[1.0, 0.0, 0.0]])
     w = PseudoWrenches(body=[1], p_BP=[[0, 0, 0]], force=[[1, 2, 3]],
                        torque=[[0, 0, 0]], source=["a"], steer=0.5)
     total = PseudoWrenches.concatenate([NO_WRENCHES, w, PseudoWrenches()])
