@@ -101,6 +101,19 @@ def actions(result):
     return [e["action"] for e in result.report["pilot_events"]]
 
 
+def reached_only_with(data, name, without):
+    """Runs `data` with the controller overrides `without` (the part under test
+    switched off) and as given; asserts the first misses the goal and the second
+    reaches it, and returns the second."""
+    controller = data.get("controller", {})
+    off = run_scenario(scenario_from_data(
+        {**data, "controller": merge(controller, without)}, name))
+    on = run_scenario(scenario_from_data(data, name))
+    assert off.status != "reached", off.report
+    assert on.status == "reached", on.report
+    return on
+
+
 def test_a_planned_route_gets_out_of_the_pocket():
     """The navigator's route (the pilot's planner) alone turns the U-shaped pocket
     from stuck to reached, contact-free; so it does with every escape on, sooner."""
@@ -122,11 +135,8 @@ def test_the_final_approach_reaches_a_goal_low_beside_the_base():
     velocity damper alone keeps the arm off the base."""
     data = {"start": {"base_x": 2.5, "base_y": 2.5}, "goal": [3.0, 2.5, 0.47],
             "duration": 20.0}
-    off = run_scenario(scenario_from_data(
-        {**data, "controller": merge(NEUTERED, {"pilot": {"final_range": 0.0}})}, "low"))
-    final = run_scenario(scenario_from_data({**data, "controller": NEUTERED}, "low"))
-    assert off.status != "reached", off.report
-    assert final.status == "reached", final.report
+    final = reached_only_with({**data, "controller": NEUTERED}, "low",
+                              {"pilot": {"final_range": 0.0}})
     assert "final approach" in actions(final)
     assert np.all(final.trajectory["self_clearance"] > 0.0)
 
@@ -144,11 +154,7 @@ BLIND = {"start": {"base_x": 1.7714, "base_y": 3.9957, "steer": 0.6377,
 
 
 def test_unwinding_brings_the_waist_round_the_long_way():
-    off = run_scenario(scenario_from_data(
-        {**BLIND, "controller": {"move_to_goal": {"unwind": 0.0}}}, "blind"))
-    on = run_scenario(scenario_from_data(BLIND, "blind"))
-    assert off.status != "reached", off.report
-    assert on.status == "reached", on.report
+    on = reached_only_with(BLIND, "blind", {"move_to_goal": {"unwind": 0.0}})
     assert actions(on)[1:3] == ["unwind", "unwound"]
     waist = on.built.robot.q_index["waist"]
     travel = np.ptp(on.trajectory["q"][:, waist])
@@ -168,11 +174,7 @@ BEHIND_OVER = {"start": {"base_x": 6.6546, "base_y": 2.8428, "steer": -1.54,
 
 
 def test_unwinding_counts_an_arm_reaching_back_over_the_top():
-    off = run_scenario(scenario_from_data(
-        {**BEHIND_OVER, "controller": {"pilot": {"max_unwinds": 0}}}, "over"))
-    on = run_scenario(scenario_from_data(BEHIND_OVER, "over"))
-    assert off.status != "reached", off.report
-    assert on.status == "reached", on.report
+    on = reached_only_with(BEHIND_OVER, "over", {"pilot": {"max_unwinds": 0}})
     assert "unwind" in actions(on)
     shoulder = on.built.robot.q_index["shoulder"]
     assert on.trajectory["q"][:, shoulder].min() < 0.0  # it did reach back
