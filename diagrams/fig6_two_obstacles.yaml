@@ -15,3 +15,5 @@ duration: 30.0
 control_period: 0.01
 controller:
   method: paper  # the paper's method exactly as published
+  # The paper gives no threshold or gain; these are the estimates its runs use.
+  avoid_obstacles: {gain: 3.0, influence: 0.3}

@@ -11,6 +11,8 @@ duration: 30.0
 control_period: 0.01
 controller:
   method: paper  # the paper's method exactly as published
+  # The paper gives no threshold or gain; these are the estimates its runs use.
+  avoid_obstacles: {gain: 3.0, influence: 0.3}
   damping:
     # Figure 2's shape: base damping rises 5x from 1.2 m to 0.3 m from the goal,
     # arm damping falls 20x from 1.6 m to 0.4 m.

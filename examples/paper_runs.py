@@ -28,8 +28,11 @@ def _start() -> sc.Start:
 
 
 def _paper_controller(**fields) -> sc.ControllerConfig:
-    """The paper's method exactly as published (no extensions)."""
-    return sc.ControllerConfig(method="paper", **fields)
+    """The paper's method exactly as published (no extensions), with the threshold
+    and gain its runs use (the paper gives none; these are estimates)."""
+    return sc.ControllerConfig(
+        method="paper", avoid_obstacles=sc.AvoidObstaclesConfig(gain=3.0, influence=0.3),
+        **fields)
 
 
 def _scenario(name: str, description: str, **fields) -> sc.Scenario:

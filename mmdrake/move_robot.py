@@ -13,13 +13,18 @@ import math
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from mmdrake.pseudo_wrench import PseudoWrenches
 from mmdrake.robot import RATES, RobotModel
 
 SPEED_LIMIT_MODES = ("scale", "clip")
 STEERING_MODES = ("paper", "force")
+
+
+def _fold(angle: float) -> float:
+    """An angle between two lines, in [-pi/2, pi/2): a synchro-drive drives both ways."""
+    return (angle + math.pi / 2) % math.pi - math.pi / 2
 
 
 class MoveRobot(LeafSystem):
@@ -58,13 +63,21 @@ class MoveRobot(LeafSystem):
     pseudo-force loses its component into obstacles within `slide_range`, so the
     wheels steer along the obstacle rather than into it and the damper does not
     stall the base against it.
+
+    Steering feed-forward (beyond the paper; "force" steering only, off when
+    `steer_feedforward` is 0): the wheels also turn at that fraction of the rate at
+    which the force's line turns (its angle's backward difference over one
+    `period`, held as discrete state). Proportional steering alone lags a turning
+    force by rate * c / k, and a lagging synchro-drive drives off the line it should
+    follow; the feed-forward starts the turn as the force turns.
     """
 
     def __init__(self, robot: RobotModel, num_schemas: int, *,
                  speed_limits: str = "scale", steering: str = "paper",
                  force_steer_gain: float = 2.0, damper_rate: float = 0.0,
                  damper_margin: float = 0.01, slide_range: float = 0.0,
-                 robot_geometries: dict | None = None):
+                 robot_geometries: dict | None = None, steer_feedforward: float = 0.0,
+                 period: float = 0.01):
         super().__init__()
         if (damper_rate > 0 or slide_range > 0) and robot_geometries is None:
             raise ValueError("the velocity damper and sliding need the robot's geometries")
@@ -80,6 +93,12 @@ class MoveRobot(LeafSystem):
                              f"got {steering!r}")
         self._steer_by_force = steering == "force"
         self._force_steer_gain = float(force_steer_gain)
+        self._feedforward = float(steer_feedforward)
+        if self._feedforward and not self._steer_by_force:
+            raise ValueError("steer_feedforward needs steering 'force'")
+        if not period > 0.0:
+            raise ValueError(f"period must be positive, got {period}")
+        self._period = float(period)
         self._robot = robot
         self._plant = robot.plant
         self._context = robot.plant.CreateDefaultContext()
@@ -106,6 +125,16 @@ class MoveRobot(LeafSystem):
             from mmdrake.schemas import Proximity
             self._proximity_port = self.DeclareAbstractInputPort(
                 "proximity", AbstractValue.Make(Proximity()))
+        self._torques = self.DeclareCacheEntry(
+            "rate pseudo-torques and the base force's line",
+            ValueProducer(allocate=lambda: AbstractValue.Make((np.zeros(len(RATES)), None)),
+                          calc=self._calc_torques),
+            {self.all_input_ports_ticket()})
+        self._line = None
+        if self._feedforward:
+            # [angle of the force's line at the last control step, whether it had one]
+            self._line = self.DeclareDiscreteState(2)
+            self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update_line)
         self.DeclareVectorOutputPort("rates", BasicVector(len(RATES)), self._calc_rates)
         self.DeclareVectorOutputPort("pseudo_torques", BasicVector(len(RATES)),
                                      self._calc_pseudo_torques)
@@ -166,20 +195,23 @@ class MoveRobot(LeafSystem):
 
     def rate_pseudo_torques(self, q, wrenches: PseudoWrenches, prox=None) -> np.ndarray:
         """Pseudo-torques on the 7 commanded rates: steer, drive, five arm joints."""
+        return self._rate_pseudo_torques(q, wrenches, prox)[0]
+
+    def _rate_pseudo_torques(self, q, wrenches: PseudoWrenches, prox=None):
+        """(pseudo-torques on the 7 rates, the angle of the base force's line or None)."""
         tau = self.generalized_pseudo_forces(q, wrenches)
         s = q[self._q_steer]
         fx, fy = tau[self._v_x], tau[self._v_y]
         if prox is not None and self._slide_range > 0 and len(prox):
             fx, fy = self._slide(fx, fy, prox)
         drive = fx * math.cos(s) + fy * math.sin(s)
+        line = math.atan2(fy, fx) if fx or fy else None
         if self._steer_by_force:
-            error = 0.0
-            if fx or fy:
-                error = (math.atan2(fy, fx) - s + math.pi / 2) % math.pi - math.pi / 2
+            error = 0.0 if line is None else _fold(line - s)
             steer = tau[self._v_steer] + self._force_steer_gain * error
         else:
             steer = tau[self._v_steer] + wrenches.steer
-        return np.concatenate(([steer, drive], tau[self._v_arm]))
+        return np.concatenate(([steer, drive], tau[self._v_arm])), line
 
     def limit(self, rates: np.ndarray) -> np.ndarray:
         """Applies the speed limits (see the class docstring)."""
@@ -199,16 +231,35 @@ class MoveRobot(LeafSystem):
         q = self._position_port.Eval(context)
         output.SetFromVector(self.rate_pseudo_torques(q, self._summed(context)))
 
-    def _calc_rates(self, context, output):
+    def _calc_torques(self, context, value):
         wrenches = self._summed(context)
         if wrenches.halt:
-            output.SetFromVector(np.zeros(len(RATES)))
+            value.set_value(None)
             return
         q = self._position_port.Eval(context)
-        damping = self._damping_port.Eval(context)
         prox = None if self._proximity_port is None else self._proximity_port.Eval(context)
-        rates = self.limit(self.rate_pseudo_torques(q, wrenches, prox) / damping)
-        if prox is not None and self._damper_rate > 0:
+        value.set_value(self._rate_pseudo_torques(q, wrenches, prox))
+
+    def _update_line(self, context, discrete_state):
+        torques = self._torques.Eval(context)
+        line = None if torques is None else torques[1]
+        discrete_state.set_value(self._line, [0.0, 0.0] if line is None else [line, 1.0])
+
+    def _calc_rates(self, context, output):
+        torques = self._torques.Eval(context)
+        if torques is None:
+            output.SetFromVector(np.zeros(len(RATES)))
+            return
+        tau, line = torques
+        q = self._position_port.Eval(context)
+        rates = tau / self._damping_port.Eval(context)
+        if self._line is not None and line is not None:
+            last, had = context.get_discrete_state(self._line).get_value()
+            if had:
+                rates[0] += self._feedforward * _fold(line - last) / self._period
+        rates = self.limit(rates)
+        if self._proximity_port is not None and self._damper_rate > 0:
+            prox = self._proximity_port.Eval(context)
             rates[1:] *= self.damper_scale(q, rates, prox)
         output.SetFromVector(rates)
 

@@ -112,8 +112,8 @@ class AvoidObstaclesConfig:
     off.
     """
 
-    gain: float = 3.0
-    influence: float = 0.3
+    gain: float = 1.0
+    influence: float = 0.4
     margin: float = 0.05
     profile: str = "linear"
     steer_gain: float = 1.0
@@ -219,6 +219,10 @@ class ControllerConfig:
     avoid-static-obstacle only, steering by summed angle errors, no self-avoidance,
     circulation, noise, avoid-past, joint-limit avoidance or pilot, whatever those
     fields say. `method: default` uses every field as given.
+
+    `steer_feedforward` (beyond the paper) applies to `steering: force` only: the
+    wheels also turn at that fraction of the rate at which the base force's line
+    turns (see move_robot.MoveRobot); 0 switches it off.
     """
 
     method: str = "default"
@@ -233,6 +237,7 @@ class ControllerConfig:
     speed_limits: str = "scale"
     steering: str = "force"
     force_steer_gain: float = 2.0
+    steer_feedforward: float = 1.0
     velocity_damper: float = 3.0
     slide: bool = True
 
@@ -244,6 +249,7 @@ def as_published(c: ControllerConfig) -> ControllerConfig:
     """The controller with everything beyond the paper switched off (method paper)."""
     c = copy.deepcopy(c)
     c.steering = "paper"
+    c.steer_feedforward = 0.0
     c.move_to_goal.standoff = 0.0
     c.move_to_goal.unwind = 0.0
     c.avoid_self.enabled = False
@@ -567,6 +573,7 @@ def validate(s: Scenario, source: str = "<scenario>") -> None:
              f"unknown mode '{c.steering}'; use one of {', '.join(STEERING_MODES)}")
     for path, value, positive in (
             ("force_steer_gain", c.force_steer_gain, False),
+            ("steer_feedforward", c.steer_feedforward, False),
             ("velocity_damper", c.velocity_damper, False),
             ("avoid_obstacles.circulation", a.circulation, False),
             ("avoid_obstacles.goal_relief", a.goal_relief, False),

@@ -2,10 +2,15 @@
 
 import numpy as np
 import pytest
+from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import BodyIndex
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import ConstantVectorSource
 
 from mmdrake.damping import PiecewiseLinear
 from mmdrake.diagram import build_diagram
+from mmdrake.integrator import SynchroDriveIntegrator
 from mmdrake.move_robot import MoveRobot
 from mmdrake.pseudo_wrench import PseudoWrenches
 from mmdrake.robot import BASE_RADIUS, RATES, arm_reach, horizontal_reach, make_robot_plant
@@ -193,8 +198,10 @@ def test_repulsion_uses_signed_distance_and_pushes_away():
     assert base.any()
     f = w.force[base][0]
     assert f[0] < 0 and abs(f[1]) < 1e-9  # straight away from the ball (-x)
-    # Linear profile: gain * (S - d) / (S - R) = 3 * (0.3 - 0.1) / 0.25.
-    assert np.linalg.norm(f) == pytest.approx(3.0 * 0.2 / 0.25, rel=1e-6)
+    # Linear profile: gain * (S - d) / (S - R), S the threshold, R the margin.
+    a = built.scenario.controller.avoid_obstacles
+    expected = a.gain * (a.influence - gap) / (a.influence - a.margin)
+    assert np.linalg.norm(f) == pytest.approx(expected, rel=1e-6)
     assert w.steer > 0  # wheels at 0.5 rad turn toward pi, away from the ball
     tau = _eval(built, q, (built.move_robot, "pseudo_torques"))
     assert tau[RATES.index("drive")] < 0  # pushes the base back along its wheels
@@ -345,3 +352,70 @@ def test_the_shared_empty_bundle_cannot_be_changed_and_sums_to_nothing():
     total = PseudoWrenches.concatenate([NO_WRENCHES, w, PseudoWrenches()])
     assert total is w
     assert len(PseudoWrenches.concatenate([NO_WRENCHES, PseudoWrenches()])) == 0
+
+
+def _base_force(robot, angle, magnitude=0.1):
+    return PseudoWrenches(body=[robot.base_body], p_BP=[[0.0, 0.0, 0.0]],
+                          force=[[magnitude * np.cos(angle), magnitude * np.sin(angle),
+                                  0.0]], torque=[[0.0, 0.0, 0.0]])
+
+
+@pytest.mark.parametrize("first,second", [(0.3, 0.302), (np.pi / 2 - 0.001,
+                                                          -np.pi / 2 + 0.001)])
+def test_steering_feedforward_adds_the_rate_of_the_force_line(robot, first, second):
+    """Steering rate = k * (line - steer) / c + ff * (line - last line) / period,
+    the line's change folded: a line at pi/2 - 0.001 then at -pi/2 + 0.001 turned by
+    0.002 rad, not by pi."""
+    q = robot.default_positions()
+    q[robot.q_index["steer"]] = first  # the wheels on the first line
+    rates = {}
+    for ff in (0.0, 1.0):
+        move = MoveRobot(robot, 1, steering="force", force_steer_gain=2.0,
+                         steer_feedforward=ff, period=0.01)
+        ctx = move.CreateDefaultContext()
+        move.GetInputPort("position").FixValue(ctx, q)
+        move.GetInputPort("damping").FixValue(ctx, np.ones(7))
+        move.GetInputPort("wrenches_0").FixValue(ctx, _base_force(robot, first))
+        if ff:
+            ctx.SetDiscreteState(move.EvalUniquePeriodicDiscreteUpdate(ctx).value())
+        move.GetInputPort("wrenches_0").FixValue(ctx, _base_force(robot, second))
+        rates[ff] = move.GetOutputPort("rates").Eval(ctx)[0]
+    assert rates[0.0] == pytest.approx(2.0 * 0.002, rel=1e-6)
+    assert rates[1.0] - rates[0.0] == pytest.approx(0.002 / 0.01, rel=1e-9)
+
+
+class _TurningForce(LeafSystem):
+    """A base pseudo-force whose direction turns at `rate` (rad/s)."""
+
+    def __init__(self, robot, rate):
+        super().__init__()
+        self._robot, self._rate = robot, rate
+        self.DeclareAbstractOutputPort(
+            "wrenches", lambda: AbstractValue.Make(PseudoWrenches()),
+            lambda ctx, out: out.set_value(_base_force(robot, rate * ctx.get_time())))
+
+
+def _wheel_lag(robot, ff, rate=0.5, duration=2.0):
+    """How far the wheels trail a turning force after `duration` (rad)."""
+    builder = DiagramBuilder()
+    force = builder.AddSystem(_TurningForce(robot, rate))
+    move = builder.AddSystem(MoveRobot(robot, 1, steering="force", force_steer_gain=2.0,
+                                       steer_feedforward=ff, period=0.01))
+    integrator = builder.AddSystem(SynchroDriveIntegrator(robot, 0.01))
+    damping = builder.AddSystem(ConstantVectorSource(np.ones(7)))
+    builder.Connect(force.get_output_port(), move.GetInputPort("wrenches_0"))
+    builder.Connect(damping.get_output_port(), move.GetInputPort("damping"))
+    builder.Connect(integrator.GetOutputPort("position"), move.GetInputPort("position"))
+    builder.Connect(move.GetOutputPort("rates"), integrator.GetInputPort("rates"))
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(duration)
+    q = integrator.GetOutputPort("position").Eval(
+        integrator.GetMyContextFromRoot(simulator.get_context()))
+    return rate * duration - q[robot.q_index["steer"]]
+
+
+def test_steering_feedforward_keeps_the_wheels_on_a_turning_force(robot):
+    """Proportional steering trails a force turning at w by w * c / k (0.25 rad
+    here); with the feed-forward the wheels keep within a step or two of it."""
+    assert _wheel_lag(robot, 0.0) == pytest.approx(0.5 / 2.0, rel=0.05)
+    assert abs(_wheel_lag(robot, 1.0)) < 0.5 * 0.01 * 3

@@ -45,9 +45,15 @@ TRAPS = {
                                                                  0.5)]},
 }
 
-# The safety layer alone: the paper's schemas, with the velocity damper and
-# self-avoidance, every escape off.
-SAFE = {"steering": "paper", "slide": False, "avoid_obstacles": {"circulation": 0.0},
+# The threshold and gain of the paper's runs (diagrams/fig*.yaml). The traps were
+# built for these fields; the defaults' gentler, wider field and the steering
+# feed-forward drive past some of them (off_path, the blind sector below).
+PAPER_FIELD = {"gain": 3.0, "influence": 0.3}
+
+# The safety layer alone: the paper's schemas as its runs use them, with the
+# velocity damper and self-avoidance, every escape off.
+SAFE = {"steering": "paper", "slide": False,
+        "avoid_obstacles": {"circulation": 0.0, **PAPER_FIELD},
         "joint_limits": {"gain": 0.0}, "pilot": {"enabled": False}}
 
 
@@ -116,7 +122,8 @@ def reached_only_with(data, name, without):
 
 def test_a_planned_route_gets_out_of_the_pocket():
     """The navigator's route (the pilot's planner) alone turns the U-shaped pocket
-    from stuck to reached, contact-free; so it does with every escape on, sooner."""
+    from stuck to reached, contact-free; the defaults need it there: without routes,
+    noise, avoid-past and boundary following give up in the pocket."""
     without = run_trap("pocket", merge(NEUTERED, {"pilot": {"max_routes": 0}}))
     route = run_trap("pocket", NEUTERED)
     assert without.status == "stuck", without.report
@@ -125,8 +132,11 @@ def test_a_planned_route_gets_out_of_the_pocket():
     assert route.report["min_clearance"] > 0.0
     escapes_only = run_trap("pocket", {"pilot": {"max_routes": 0}})
     default = run_trap("pocket", {})
-    assert escapes_only.status == default.status == "reached"
-    assert default.report["time_to_goal"] < escapes_only.report["time_to_goal"] - 2.0
+    assert escapes_only.status == "stuck", escapes_only.report
+    assert actions(escapes_only)[-1] == "gave up"
+    assert default.status == "reached", default.report
+    assert "route" in actions(default)
+    assert default.report["min_clearance"] > 0.0
 
 
 def test_the_final_approach_reaches_a_goal_low_beside_the_base():
@@ -142,7 +152,8 @@ def test_the_final_approach_reaches_a_goal_low_beside_the_base():
 
 
 # Spheres round a goal behind the arm's blind sector: the base brushes past and
-# the waist, pulled the short way, winds into its limit (suite scene s11, K = 3).
+# the waist, pulled the short way, winds into its limit (suite scene s11, K = 3,
+# with the paper runs' field; the defaults reach it without unwinding).
 BLIND = {"start": {"base_x": 1.7714, "base_y": 3.9957, "steer": 0.6377,
                    "waist": -0.6, "shoulder": 0.15, "elbow": 0.3, "wrist_tilt": 0.3},
          "goal": [0.5234, 2.3241, 0.8641], "room": {"size": [8.0, 8.0]},
@@ -150,7 +161,8 @@ BLIND = {"start": {"base_x": 1.7714, "base_y": 3.9957, "steer": 0.6377,
              {"name": n, "shape": {"__tag__": "Sphere", "radius": r}, "position": p}
              for n, r, p in (("s0", 0.1422, [1.3051, 3.2314, 1.2913]),
                              ("s1", 0.1189, [0.857, 2.4971, 0.9585]),
-                             ("s2", 0.1548, [0.9093, 3.2762, 1.2095]))]}
+                             ("s2", 0.1548, [0.9093, 3.2762, 1.2095]))],
+         "controller": {"avoid_obstacles": PAPER_FIELD}}
 
 
 def test_unwinding_brings_the_waist_round_the_long_way():
@@ -253,6 +265,7 @@ def test_method_paper_runs_exactly_as_published():
     c.steering, c.velocity_damper, c.slide = "force", 3.0, True
     c.avoid_obstacles.circulation, c.noise.gain, c.avoid_past.gain = 1.0, 1.0, 1.0
     c.joint_limits.gain, c.avoid_self.enabled, c.pilot.enabled = 0.5, True, True
+    c.steer_feedforward = 1.0
     a, b = run_scenario(plain), run_scenario(loaded)
     assert a.status == "reached"
     for key in a.trajectory:

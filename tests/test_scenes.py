@@ -94,7 +94,7 @@ def test_overrides_reach_the_scenario_and_bad_overrides_are_named():
     gain = {"controller": {"avoid_obstacles": {"gain": 6.0}}}
     s = scenes.make_scene(1, 1, overrides=gain)
     assert s.controller.avoid_obstacles.gain == 6.0
-    assert s.controller.avoid_obstacles.influence == 0.3  # the rest kept
+    assert s.controller.avoid_obstacles.influence == 0.4  # the rest kept
     with pytest.raises(ScenarioError, match="controller.avoid_obstacles.gian"):
         scenes.make_scene(1, 1, overrides={"controller": {"avoid_obstacles": {"gian": 1}}})
 
