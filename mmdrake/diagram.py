@@ -212,7 +212,8 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
             "linear", gain=cfg.avoid_self.gain, influence=cfg.avoid_self.influence,
             margin=cfg.avoid_self.margin) if cfg.avoid_self.enabled else None,
         circulation=a.circulation, goal=s.goal, period=s.control_period,
-        circulation_input=cfg.pilot.enabled, goal_relief=a.goal_relief))
+        circulation_input=cfg.pilot.enabled, goal_relief=a.goal_relief,
+        sense_from_route=cfg.pilot.enabled and a.circulation_sense == "route"))
     avoid.set_name("avoid_static_obstacle")
     builder.Connect(query, avoid.GetInputPort("query"))
     builder.Connect(position, avoid.GetInputPort("position"))
@@ -264,7 +265,7 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
 
         pilot = builder.AddSystem(Pilot(
             cfg.pilot, robot, s.goal, progress=s.stop.stuck_progress,
-            navigator=navigator if cfg.pilot.max_routes > 0 else None,
+            navigator=navigator,
             waist_margin=cfg.joint_limits.margin))
         pilot.set_name("pilot")
         builder.Connect(move_to_goal.GetOutputPort("goal_distance"),
@@ -288,6 +289,9 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
         if limits is not None:
             builder.Connect(split.get_output_port(4), limits.GetInputPort("gain_scale"))
         builder.Connect(split.get_output_port(5), move_to_goal.GetInputPort("unwind_scale"))
+        if avoid.HasInputPort("route_heading"):
+            builder.Connect(pilot.GetOutputPort("route_heading"),
+                            avoid.GetInputPort("route_heading"))
         if cfg.pilot.choose_damping:
             chosen, reason = select_damping(s)
             functions = chosen or functions

@@ -99,6 +99,10 @@ class Pilot(LeafSystem):
     Output `waypoint` (3): x, y and gain for the move-to-waypoint schema (gain 0
     except while a route is followed).
     Output `failed` (1): 1 once the pilot has given up.
+    Output `route_heading` (3): x, y of the navigator's waypoint from the base's
+    position and 1, or zeros without a navigator or a route (built on the first
+    evaluation: the avoid schema asks for it only when it chooses its circulation's
+    sense).
     State (`_S` names the entries): the stage; the best goal distance and its time;
     the best distance and the time when the escapes went on; the time spent
     escaping in all; the best route cost-to-go and its time; the routes started;
@@ -140,6 +144,9 @@ class Pilot(LeafSystem):
                                      {self.xd_ticket()})
         self.DeclareVectorOutputPort("failed", BasicVector(1), self._calc_failed,
                                      {self.xd_ticket()})
+        self.DeclareVectorOutputPort("route_heading", BasicVector(3),
+                                     self._calc_route_heading,
+                                     {self._position_port.ticket()})
         self.initial_events: list[PilotEvent] = []
         self.reset()
 
@@ -294,6 +301,14 @@ class Pilot(LeafSystem):
         S = self._S
         gain = self._config.route_gain if x[S["stage"]] == ROUTE else 0.0
         output.SetFromVector([x[S["wx"]], x[S["wy"]], gain])
+
+    def _calc_route_heading(self, context, output):
+        nav = self.navigator()
+        bx, by = self._position_port.Eval(context)[self._i_xy]
+        waypoint = None if nav is None else nav.waypoint(bx, by,
+                                                         self._config.route_lookahead)
+        output.SetFromVector([0.0, 0.0, 0.0] if waypoint is None
+                             else [waypoint[0], waypoint[1], 1.0])
 
     def _calc_failed(self, context, output):
         output.SetAtIndex(0, 1.0 if self._stage(context) == FAILED else 0.0)

@@ -107,7 +107,10 @@ class AvoidObstaclesConfig:
     """The avoid-static-obstacle schema (paper 4.2); see schemas.RepulsionProfile.
 
     `circulation` (beyond the paper): the tangential field's gain, relative to the
-    base's summed repulsion; 0 switches it off. `goal_relief` (beyond the paper,
+    base's summed repulsion; 0 switches it off. `circulation_sense`: which way it
+    goes round, chosen as obstacles come into range: `route`, the side of the
+    pilot's planned route (the goal's side without the pilot), or `goal`, the
+    goal's side. `goal_relief` (beyond the paper,
     m): within this distance of the goal the arm's repulsion fades; 0 switches it
     off.
     """
@@ -120,6 +123,7 @@ class AvoidObstaclesConfig:
     joint_repulsion: bool = True
     limb_repulsion: bool = True
     circulation: float = 1.0
+    circulation_sense: str = "route"
     goal_relief: float = 0.0
 
 
@@ -243,6 +247,7 @@ class ControllerConfig:
 
 
 METHODS = ("default", "paper")
+CIRCULATION_SENSES = ("route", "goal")
 
 
 def as_published(c: ControllerConfig) -> ControllerConfig:
@@ -567,6 +572,10 @@ def validate(s: Scenario, source: str = "<scenario>") -> None:
              "controller.avoid_obstacles.profile",
              f"unknown profile '{a.profile}'; use one of "
              f"{', '.join(RepulsionProfile.KINDS)}")
+    _require(a.circulation_sense in CIRCULATION_SENSES, source,
+             "controller.avoid_obstacles.circulation_sense",
+             f"unknown sense '{a.circulation_sense}'; use one of "
+             f"{', '.join(CIRCULATION_SENSES)}")
     _require(c.method in METHODS, source, "controller.method",
              f"unknown method '{c.method}'; use one of {', '.join(METHODS)}")
     _require(c.steering in STEERING_MODES, source, "controller.steering",

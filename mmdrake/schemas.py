@@ -321,7 +321,9 @@ class AvoidStaticObstacles(LeafSystem):
              base joints), so the base goes around rather than stops.
              Its sense is chosen once, toward the goal's side, when obstacles come
              into range and kept until none is: one sense for all obstacles in
-             range, so neighbours cannot cancel each other.
+             range, so neighbours cannot cancel each other. With `route_heading`
+             connected (the pilot's navigator), the side is the planned route's
+             instead: toward its waypoint, where the shortest way round goes.
            - goal relief (`goal_relief` = rho > 0): within rho of the goal the arm's
              repulsion is scaled by (d_goal / rho)^2, so a goal next to an obstacle
              stays reachable (Ge and Cui 2000's goal-nonreachable-with-obstacles-
@@ -336,7 +338,8 @@ class AvoidStaticObstacles(LeafSystem):
                  steer_gain: float = 1.0, joint_repulsion: bool = True,
                  limb_repulsion: bool = True, self_profile: RepulsionProfile | None = None,
                  circulation: float = 0.0, goal=None, period: float = 0.01,
-                 circulation_input: bool = False, goal_relief: float = 0.0):
+                 circulation_input: bool = False, goal_relief: float = 0.0,
+                 sense_from_route: bool = False):
         super().__init__()
         self._profile = profile
         self._self_profile = self_profile
@@ -378,6 +381,9 @@ class AvoidStaticObstacles(LeafSystem):
                 raise ValueError("circulation needs the goal")
             self._sense = self.DeclareDiscreteState(1)
             self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update_sense)
+        self._route_port = None
+        if sense_from_route and self._sense is not None:
+            self._route_port = self.DeclareVectorInputPort("route_heading", 3)
 
     @property
     def influence(self) -> float:
@@ -451,6 +457,10 @@ class AvoidStaticObstacles(LeafSystem):
         elif sense == 0.0:
             q = self._position_port.Eval(context)
             g = self._goal[:2] - q[self._i_xy]
+            if self._route_port is not None and self._route_port.HasValue(context):
+                wx, wy, ok = self._route_port.Eval(context)
+                if ok and (wx, wy) != tuple(q[self._i_xy]):
+                    g = np.array([wx, wy]) - q[self._i_xy]
             sense = 1.0 if (-R[1] * g[0] + R[0] * g[1]) >= 0.0 else -1.0
         discrete_state.set_value(self._sense, [sense])
 

@@ -153,7 +153,8 @@ def test_the_final_approach_reaches_a_goal_low_beside_the_base():
 
 # Spheres round a goal behind the arm's blind sector: the base brushes past and
 # the waist, pulled the short way, winds into its limit (suite scene s11, K = 3,
-# with the paper runs' field; the defaults reach it without unwinding).
+# with the paper runs' field and the circulation going the goal's way round; the
+# defaults reach it without unwinding).
 BLIND = {"start": {"base_x": 1.7714, "base_y": 3.9957, "steer": 0.6377,
                    "waist": -0.6, "shoulder": 0.15, "elbow": 0.3, "wrist_tilt": 0.3},
          "goal": [0.5234, 2.3241, 0.8641], "room": {"size": [8.0, 8.0]},
@@ -162,7 +163,7 @@ BLIND = {"start": {"base_x": 1.7714, "base_y": 3.9957, "steer": 0.6377,
              for n, r, p in (("s0", 0.1422, [1.3051, 3.2314, 1.2913]),
                              ("s1", 0.1189, [0.857, 2.4971, 0.9585]),
                              ("s2", 0.1548, [0.9093, 3.2762, 1.2095]))],
-         "controller": {"avoid_obstacles": PAPER_FIELD}}
+         "controller": {"avoid_obstacles": {**PAPER_FIELD, "circulation_sense": "goal"}}}
 
 
 def test_unwinding_brings_the_waist_round_the_long_way():
@@ -176,13 +177,15 @@ def test_unwinding_brings_the_waist_round_the_long_way():
 
 # A goal just beyond a tall crate (mixed-family suite scene s51, K = 1): the base
 # goes round the crate and the arm, reaching back over the top (shoulder < 0),
-# winds the waist into its limit.
+# winds the waist into its limit, when the circulation goes the goal's way round
+# (with the default, the route's way round, it is reached without unwinding).
 BEHIND_OVER = {"start": {"base_x": 6.6546, "base_y": 2.8428, "steer": -1.54,
                          "waist": -0.6, "shoulder": 0.15, "elbow": 0.3,
                          "wrist_tilt": 0.3},
                "goal": [6.053, 5.442, 0.5084], "room": {"size": [8.0, 8.0]},
                "obstacles": [box("crate", [5.8505, 4.8795, 0.599],
-                                 [0.4768, 0.431, 1.198])]}
+                                 [0.4768, 0.431, 1.198])],
+               "controller": {"avoid_obstacles": {"circulation_sense": "goal"}}}
 
 
 def test_unwinding_counts_an_arm_reaching_back_over_the_top():
@@ -284,3 +287,28 @@ def test_the_pilot_pocket_scenario_file():
     assert "route" in actions(default)
     assert default.report["min_clearance"] > 0.0
     assert default.report["min_self_clearance"] > 0.0
+
+
+# A fence across the path, long on the goal's side and short on the other.
+FENCE = {"start": {"base_x": 1.0, "base_y": 2.5}, "goal": [4.5, 2.9, 0.7],
+         "room": {"size": [6.0, 6.0]}, "duration": 30.0,
+         "obstacles": [box("fence", [2.6, 3.4, 0.5], [0.3, 2.8, 1.0])]}
+
+
+def test_circulation_goes_round_the_way_the_route_goes():
+    """The fence spans y 2.0-4.8 and the goal is at y 2.9: the goal's side sends
+    the base over the long end; the planned route's side, the default, goes round
+    the short end below, with no stall, and sooner."""
+    runs = {}
+    for sense in ("goal", "route"):
+        data = {**FENCE, "controller": {"avoid_obstacles": {"circulation_sense": sense}}}
+        runs[sense] = r = run_scenario(scenario_from_data(data, sense))
+        assert r.status == "reached", r.report
+        assert r.report["min_clearance"] > 0.0
+    goal_y, route_y = (runs[k].trajectory["q"][:, runs[k].built.robot.q_index["base_y"]]
+                       for k in ("goal", "route"))
+    assert goal_y.max() > 4.8  # over the long end
+    assert route_y.min() < 2.0 and route_y.max() < 3.0  # round the short end
+    assert actions(runs["route"]) == ["damping"]  # no stall, no route needed
+    assert (runs["route"].report["time_to_goal"]
+            < runs["goal"].report["time_to_goal"] - 1.0)

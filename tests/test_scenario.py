@@ -40,6 +40,8 @@ CASES = {
                          "positive"),
     "zero_threshold": (GOOD + "controller: {avoid_obstacles: {influence: 0.0}}\n",
                        "controller.avoid_obstacles.influence", "positive"),
+    "bad_sense": (GOOD + "controller: {avoid_obstacles: {circulation_sense: left}}\n",
+                  "controller.avoid_obstacles.circulation_sense", "unknown sense 'left'"),
     "goal_in_obstacle": (GOOD + "obstacles:\n  - {name: bin, shape: !Box {size: [0.6, 0.6,"
                          " 1.0]}, position: [4.2, 0.8, 0.5]}\n", "goal",
                          "inside obstacle 'bin'"),
