@@ -308,6 +308,7 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
     move_robot = builder.AddSystem(MoveRobot(
         robot, len(schemas), speed_limits=cfg.speed_limits, steering=cfg.steering,
         force_steer_gain=cfg.force_steer_gain, damper_rate=cfg.velocity_damper,
+        self_damper_margin=cfg.avoid_self.margin,
         slide_range=a.influence if cfg.slide else 0.0, robot_geometries=robot_geometries,
         steer_feedforward=cfg.steer_feedforward if cfg.steering == "force" else 0.0,
         period=s.control_period))

@@ -54,10 +54,13 @@ class MoveRobot(LeafSystem):
     Velocity damper (beyond the paper; off when `damper_rate` is 0): with the avoid
     schema's `proximity` connected, the drive and arm rates are scaled down, by one
     factor, so that no robot point in range approaches an obstacle, or another part
-    of the robot, faster than damper_rate * (d - damper_margin) (Faverjon and
-    Tournassoud 1987). Pseudo-forces shape the motion; this bounds it, so the sum of
-    schemas cannot carry the robot into contact (for example the synchro-drive's
-    wheels, still turning, driving the base along a line that meets an obstacle).
+    of the robot, faster than damper_rate * (d - margin) (Faverjon and
+    Tournassoud 1987), margin being `damper_margin` for obstacles and
+    `self_damper_margin` between the robot's own parts (smaller: the lowest goals
+    the arm reaches keep only a few millimetres between the wrist and the base).
+    Pseudo-forces shape the motion; this bounds it, so the sum of schemas cannot
+    carry the robot into contact (for example the synchro-drive's wheels, still
+    turning, driving the base along a line that meets an obstacle).
 
     Sliding (beyond the paper; off when `slide_range` is 0): the base's share of the
     pseudo-force loses its component into obstacles within `slide_range`, so the
@@ -75,7 +78,8 @@ class MoveRobot(LeafSystem):
     def __init__(self, robot: RobotModel, num_schemas: int, *,
                  speed_limits: str = "scale", steering: str = "paper",
                  force_steer_gain: float = 2.0, damper_rate: float = 0.0,
-                 damper_margin: float = 0.01, slide_range: float = 0.0,
+                 damper_margin: float = 0.01, self_damper_margin: float = 0.01,
+                 slide_range: float = 0.0,
                  robot_geometries: dict | None = None, steer_feedforward: float = 0.0,
                  period: float = 0.01):
         super().__init__()
@@ -84,6 +88,7 @@ class MoveRobot(LeafSystem):
         self._slide_range = float(slide_range)
         self._damper_rate = float(damper_rate)
         self._damper_margin = float(damper_margin)
+        self._self_damper_margin = float(self_damper_margin)
         self._geometries = robot_geometries or {}
         if speed_limits not in SPEED_LIMIT_MODES:
             raise ValueError(f"speed_limits must be one of {SPEED_LIMIT_MODES}, "
@@ -301,6 +306,6 @@ class MoveRobot(LeafSystem):
             closing = -(prox.self_normal[i] @ (self._point_velocity(a, p_A, v)
                                                - self._point_velocity(b, p_B, v)))
             if closing > 0:
-                allowed = max(0.0, self._damper_rate * (d - self._damper_margin))
+                allowed = max(0.0, self._damper_rate * (d - self._self_damper_margin))
                 k = min(k, allowed / closing)
         return k

@@ -115,8 +115,8 @@ class AvoidObstaclesConfig:
     off.
     """
 
-    gain: float = 1.0
-    influence: float = 0.4
+    gain: float = 0.7
+    influence: float = 0.35
     margin: float = 0.05
     profile: str = "linear"
     steer_gain: float = 1.0
@@ -129,7 +129,11 @@ class AvoidObstaclesConfig:
 
 @dataclasses.dataclass
 class AvoidSelfConfig:
-    """Self-avoidance (beyond the paper): the robot's own non-adjacent pairs repel."""
+    """Self-avoidance (beyond the paper): the robot's own non-adjacent pairs repel.
+
+    `margin` is also the clearance the velocity damper keeps between them (obstacles
+    keep 0.01 m): goals near the lowest the arm reaches leave only millimetres.
+    """
 
     enabled: bool = True
     gain: float = 3.0

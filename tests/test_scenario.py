@@ -7,7 +7,7 @@ import textwrap
 import pytest
 
 from mmdrake.cli import main
-from mmdrake.scenario import ScenarioError, load_scenario
+from mmdrake.scenario import AvoidObstaclesConfig, ScenarioError, load_scenario
 
 GOOD = """\
 name: t
@@ -85,7 +85,7 @@ def test_good_scenario_loads_with_defaults(tmp_path):
     path.write_text(textwrap.dedent(GOOD))
     s = load_scenario(path)
     assert s.name == "t" and s.duration == 2.0 and s.control_period == 0.01
-    assert s.controller.avoid_obstacles.influence == 0.4
+    assert s.controller.avoid_obstacles.influence == AvoidObstaclesConfig().influence
 
 
 def test_error_names_file_field_problem():

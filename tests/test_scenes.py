@@ -11,7 +11,12 @@ from mmdrake.cli import main
 from mmdrake.diagram import build_diagram
 from mmdrake.robot import BASE_RADIUS
 from mmdrake.run import run_scenario
-from mmdrake.scenario import ScenarioError, load_scenario, point_in_obstacle
+from mmdrake.scenario import (
+    AvoidObstaclesConfig,
+    ScenarioError,
+    load_scenario,
+    point_in_obstacle,
+)
 
 SEEDS = range(60)
 
@@ -94,7 +99,7 @@ def test_overrides_reach_the_scenario_and_bad_overrides_are_named():
     gain = {"controller": {"avoid_obstacles": {"gain": 6.0}}}
     s = scenes.make_scene(1, 1, overrides=gain)
     assert s.controller.avoid_obstacles.gain == 6.0
-    assert s.controller.avoid_obstacles.influence == 0.4  # the rest kept
+    assert s.controller.avoid_obstacles.influence == AvoidObstaclesConfig().influence
     with pytest.raises(ScenarioError, match="controller.avoid_obstacles.gian"):
         scenes.make_scene(1, 1, overrides={"controller": {"avoid_obstacles": {"gian": 1}}})
 
