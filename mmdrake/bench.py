@@ -388,6 +388,36 @@ def _median(values):
     return statistics.median(values) if values else None
 
 
+# The time breakdown's terms: what each stage of MoveRobot's `drive_speeds` costs.
+BREAKDOWN = (
+    ("force", "the base's summed pseudo-force asks for less than top speed (fields "
+     "cancelling the goal's pull, the base waiting for the arm)"),
+    ("wheels", "wheels off the force's line (turning, at most 75 deg/s)"),
+    ("limits", "the speed limits (scaled with the arm's joint rates)"),
+    ("damper", "the velocity damper"),
+)
+
+
+def time_breakdown(traj: dict, time_to_goal: float, lower: float) -> dict | None:
+    """T / T_lb = path ratio + the speed lost at each of MoveRobot's stages.
+
+    Until the goal, T = L / V + sum over steps of (V - v) dt / V, L the base's path
+    and V its top speed, and V - v splits into the drops between the `drive_speeds`
+    stages; divided by T_lb, each term is a share of the time ratio. None without a
+    time to goal or a bound.
+    """
+    if time_to_goal is None or not lower > 0 or not len(traj["t"]):
+        return None
+    t = traj["t"]
+    steps = t < time_to_goal - 1e-9
+    dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
+    speeds = traj["drive_speeds"][steps]
+    stages = np.column_stack((np.full(len(speeds), DRIVE_SPEED_LIMIT), speeds))
+    drops = np.maximum(stages[:, :-1] - stages[:, 1:], 0.0)  # rounding
+    lost = drops.sum(axis=0) * dt / DRIVE_SPEED_LIMIT
+    return {key: float(v / lower) for (key, _), v in zip(BREAKDOWN, lost, strict=True)}
+
+
 def run_scene(task: SceneTask) -> dict:
     """Runs one scene and returns its outcome (plain data, JSON-ready).
 
@@ -440,7 +470,8 @@ def run_scene(task: SceneTask) -> dict:
         path=np.round(xy[keep], 3).tolist(), wall_time=time.perf_counter() - t0,
         path_ratio=r["base_path_length"] / straight if straight > 0 else None,
         steer_saturated_s=float(np.sum(np.abs(steer) >= 0.99 * limit)
-                                * scenario.control_period))
+                                * scenario.control_period),
+        breakdown=time_breakdown(result.trajectory, ttg, lower))
     return out
 
 
@@ -561,6 +592,21 @@ def comparable(outcomes: list[dict]) -> list[dict]:
     return [{k: v for k, v in o.items() if k not in TIMING_KEYS} for o in outcomes]
 
 
+def _mean_breakdown(reached: list[dict]) -> dict | None:
+    """Means over reached runs of T/T_lb, the path ratio and each breakdown term
+    (means, unlike medians, add up: ratio = path + the terms)."""
+    runs = [o for o in reached if o.get("breakdown") and o.get("path_ratio") is not None
+            and o.get("ratio") is not None]
+    if not runs:
+        return None
+    out = {"runs": len(runs),
+           "ratio": statistics.fmean(o["ratio"] for o in runs),
+           "path": statistics.fmean(o["path_ratio"] for o in runs)}
+    for key, _ in BREAKDOWN:
+        out[key] = statistics.fmean(o["breakdown"][key] for o in runs)
+    return out
+
+
 def summarize(outcomes: list[dict]) -> list[dict]:
     """One row per (family, K, variant): counts, rates, median T/T_lb, min clearance."""
     groups: dict[tuple, list] = {}
@@ -599,6 +645,7 @@ def summarize(outcomes: list[dict]) -> list[dict]:
             "median_path_ratio": _median(o.get("path_ratio") for o in reached),
             "median_steer_saturated_s": _median(o.get("steer_saturated_s")
                                                 for o in reached),
+            "breakdown": _mean_breakdown(reached),
             "min_clearance": min(clear) if clear else None,
             "min_self_clearance": min(self_clear) if self_clear else None,
             "median_wall_s": statistics.median(o["wall_time"] for o in runs),
@@ -956,6 +1003,7 @@ def markdown(report: dict, plots: dict | None = None) -> str:
               _f(r.get("median_steer_saturated_s"), ".1f"),
               _f(r["min_clearance"], ".3f"), _f(r["min_self_clearance"], ".3f")]
              for r in suite["summary"]])
+        lines += _breakdown_section(suite["summary"])
         if "failures" in plots:
             lines += ["", f"![failed scenes]({plots['failures']})"]
         failed = [o for o in suite["outcomes"]
@@ -976,6 +1024,29 @@ def markdown(report: dict, plots: dict | None = None) -> str:
                 lines.append(f"\n({len(failed) - 60} more in report.json)")
         lines.append("")
     return "\n".join(lines) + "\n"
+
+
+def _breakdown_section(summary: list[dict]) -> list[str]:
+    """The table of where the time goes, per cell (means over reached runs)."""
+    rows = [r for r in summary if r.get("breakdown")]
+    if not rows:
+        return []
+    lines = ["", "### Where the time goes", "",
+             "Means over each cell's reached runs (means add up, medians do not): "
+             "T/T_lb = path ratio (the base's path at top speed, over T_lb) + the "
+             "time the base drives below top speed, split by what took the speed "
+             "away, each over T_lb (MoveRobot's `drive_speeds`, "
+             "`bench.time_breakdown`):", ""]
+    lines += [f"- {key}: {text}" + (";" if i < len(BREAKDOWN) - 1 else ".")
+              for i, (key, text) in enumerate(BREAKDOWN)]
+    lines.append("")
+    lines += _table(
+        ["variant", "family", "K", "runs", "mean T/T_lb", "path"]
+        + [key for key, _ in BREAKDOWN],
+        [[r["variant"], r["family"], r["k"], r["breakdown"]["runs"],
+          f"{r['breakdown']['ratio']:.2f}", f"{r['breakdown']['path']:.2f}"]
+         + [f"{r['breakdown'][key]:.2f}" for key, _ in BREAKDOWN] for r in rows])
+    return lines
 
 
 def _without_paths(report: dict) -> dict:

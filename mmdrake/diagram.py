@@ -330,6 +330,8 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
     monitor.set_name("run_monitor")
     builder.Connect(position, monitor.GetInputPort("position"))
     builder.Connect(move_robot.GetOutputPort("rates"), monitor.GetInputPort("rates"))
+    builder.Connect(move_robot.GetOutputPort("drive_speeds"),
+                    monitor.GetInputPort("drive_speeds"))
     builder.Connect(move_to_goal.GetOutputPort("tip_position"),
                     monitor.GetInputPort("tip_position"))
     builder.Connect(move_to_goal.GetOutputPort("goal_distance"),

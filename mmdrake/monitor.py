@@ -24,7 +24,8 @@ COARSE_PERIOD = 0.1  # s: how often clearance beyond the influence threshold is 
 class RunMonitor(LeafSystem):
     """Logs time, positions, commanded rates, tip, distance to goal and clearance.
 
-    Inputs: `position` (nq), `rates` (7), `tip_position` (3), `goal_distance` (1),
+    Inputs: `position` (nq), `rates` (7), `drive_speeds` (4, MoveRobot's stages of
+    the drive's speed), `tip_position` (3), `goal_distance` (1),
     `proximity` (the avoid schema's in-range pairs) and `query` (QueryObject). It
     publishes every control period, at the same instants as the integrator's update,
     so row k holds q_k and the rates commanded from it.
@@ -58,6 +59,7 @@ class RunMonitor(LeafSystem):
         self._ports = {
             "position": self.DeclareVectorInputPort("position", robot.nq),
             "rates": self.DeclareVectorInputPort("rates", len(RATES)),
+            "drive_speeds": self.DeclareVectorInputPort("drive_speeds", 4),
             "tip_position": self.DeclareVectorInputPort("tip_position", 3),
             "goal_distance": self.DeclareVectorInputPort("goal_distance", 1),
             "proximity": self.DeclareAbstractInputPort("proximity",
@@ -73,7 +75,8 @@ class RunMonitor(LeafSystem):
     def reset(self):
         """Forgets the log (call before simulating the diagram again)."""
         self.rows: dict[str, list] = {k: [] for k in (
-            "t", "q", "rates", "tip", "goal_distance", "clearance", "self_clearance")}
+            "t", "q", "rates", "drive_speeds", "tip", "goal_distance", "clearance",
+            "self_clearance")}
         self.closest: tuple[float, str, str] = (np.inf, "", "")
         self.part_clearance: dict[str, float] = {}
         self.self_closest: tuple[float, str, str] = (np.inf, "", "")
@@ -141,6 +144,7 @@ class RunMonitor(LeafSystem):
         self.rows["t"].append(t)
         self.rows["q"].append(p["position"].Eval(context).copy())
         self.rows["rates"].append(p["rates"].Eval(context).copy())
+        self.rows["drive_speeds"].append(p["drive_speeds"].Eval(context).copy())
         self.rows["tip"].append(p["tip_position"].Eval(context).copy())
         self.rows["goal_distance"].append(distance)
         self.rows["clearance"].append(self._clearance(context))

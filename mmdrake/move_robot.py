@@ -34,7 +34,14 @@ class MoveRobot(LeafSystem):
     `wrenches_0` ... `wrenches_{n-1}`, one per schema (n fixed when the diagram is built).
     Outputs: `rates` (7): steering rate (rad/s), drive speed along the wheels (m/s)
     and five arm joint rates (rad/s), for the kinematic integrator;
-    `pseudo_torques` (7): the pseudo-torques before damping, in the same order.
+    `pseudo_torques` (7): the pseudo-torques before damping, in the same order;
+    `drive_speeds` (4, m/s): where the drive's speed goes, stage by stage, each
+    capped at the drive's limit: the speed the base's pseudo-force would give
+    with the wheels on its line (|f| / c), with the wheels where they are
+    (|f . w| / c), after the speed limits, and after the velocity damper (the
+    commanded speed). The drops between them are the speed lost to a weak or
+    cancelled force, to wheels off the force's line, to the speed limits and to
+    the damper (the benchmark's time breakdown).
 
     Speed limits ("scale", the default): the drive and arm rates are scaled together
     by one factor so the most saturated joint just meets its limit. That keeps the
@@ -131,16 +138,28 @@ class MoveRobot(LeafSystem):
             self._proximity_port = self.DeclareAbstractInputPort(
                 "proximity", AbstractValue.Make(Proximity()))
         self._torques = self.DeclareCacheEntry(
-            "rate pseudo-torques and the base force's line",
-            ValueProducer(allocate=lambda: AbstractValue.Make((np.zeros(len(RATES)), None)),
-                          calc=self._calc_torques),
+            "rate pseudo-torques, the base force's line and size",
+            ValueProducer(allocate=lambda: AbstractValue.Make(
+                (np.zeros(len(RATES)), None, 0.0)), calc=self._calc_torques),
             {self.all_input_ports_ticket()})
         self._line = None
         if self._feedforward:
             # [angle of the force's line at the last control step, whether it had one]
             self._line = self.DeclareDiscreteState(2)
             self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update_line)
-        self.DeclareVectorOutputPort("rates", BasicVector(len(RATES)), self._calc_rates)
+        self._rates = self.DeclareCacheEntry(
+            "commanded rates and the drive's speed stages",
+            ValueProducer(allocate=lambda: AbstractValue.Make(
+                (np.zeros(len(RATES)), np.zeros(4))), calc=self._calc_rates_and_speeds),
+            {self.all_input_ports_ticket(), self.xd_ticket()})
+        self.DeclareVectorOutputPort(
+            "rates", BasicVector(len(RATES)),
+            lambda context, output: output.SetFromVector(self._rates.Eval(context)[0]),
+            {self._rates.ticket()})
+        self.DeclareVectorOutputPort(
+            "drive_speeds", BasicVector(4),
+            lambda context, output: output.SetFromVector(self._rates.Eval(context)[1]),
+            {self._rates.ticket()})
         self.DeclareVectorOutputPort("pseudo_torques", BasicVector(len(RATES)),
                                      self._calc_pseudo_torques)
 
@@ -203,7 +222,8 @@ class MoveRobot(LeafSystem):
         return self._rate_pseudo_torques(q, wrenches, prox)[0]
 
     def _rate_pseudo_torques(self, q, wrenches: PseudoWrenches, prox=None):
-        """(pseudo-torques on the 7 rates, the angle of the base force's line or None)."""
+        """(pseudo-torques on the 7 rates, the angle of the base force's line or None,
+        the base force's size)."""
         tau = self.generalized_pseudo_forces(q, wrenches)
         s = q[self._q_steer]
         fx, fy = tau[self._v_x], tau[self._v_y]
@@ -216,7 +236,8 @@ class MoveRobot(LeafSystem):
             steer = tau[self._v_steer] + self._force_steer_gain * error
         else:
             steer = tau[self._v_steer] + wrenches.steer
-        return np.concatenate(([steer, drive], tau[self._v_arm])), line
+        return (np.concatenate(([steer, drive], tau[self._v_arm])), line,
+                math.hypot(fx, fy))
 
     def limit(self, rates: np.ndarray) -> np.ndarray:
         """Applies the speed limits (see the class docstring)."""
@@ -250,23 +271,28 @@ class MoveRobot(LeafSystem):
         line = None if torques is None else torques[1]
         discrete_state.set_value(self._line, [0.0, 0.0] if line is None else [line, 1.0])
 
-    def _calc_rates(self, context, output):
+    def _calc_rates_and_speeds(self, context, value):
         torques = self._torques.Eval(context)
         if torques is None:
-            output.SetFromVector(np.zeros(len(RATES)))
+            value.set_value((np.zeros(len(RATES)), np.zeros(4)))
             return
-        tau, line = torques
+        tau, line, force = torques
         q = self._position_port.Eval(context)
-        rates = tau / self._damping_port.Eval(context)
+        c = self._damping_port.Eval(context)
+        rates = tau / c
         if self._line is not None and line is not None:
             last, had = context.get_discrete_state(self._line).get_value()
             if had:
                 rates[0] += self._feedforward * _fold(line - last) / self._period
+        top = self._limits[1]
+        speeds = [min(force / c[1], top), min(abs(rates[1]), top)]
         rates = self.limit(rates)
+        speeds.append(abs(rates[1]))
         if self._proximity_port is not None and self._damper_rate > 0:
             prox = self._proximity_port.Eval(context)
             rates[1:] *= self.damper_scale(q, rates, prox)
-        output.SetFromVector(rates)
+        speeds.append(abs(rates[1]))
+        value.set_value((rates, np.array(speeds)))
 
     def generalized_velocities(self, q, rates) -> np.ndarray:
         """The plant's velocities for commanded rates (synchro-drive: v along steer)."""

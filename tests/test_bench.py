@@ -166,3 +166,26 @@ def test_step_cost_runs_each_variant_on_the_same_layout():
     assert by["default"]["pairs_in_range"] >= 1 and by["short"]["pairs_in_range"] == 0
     assert by["default"]["wrenches"] > by["short"]["wrenches"]
     assert all(r["samples"] == 5 and r["step_median_s"] > 0 for r in rows)
+
+
+def test_time_breakdown_adds_up_to_the_time_ratio(serial):
+    """T / T_lb = path ratio + the speed lost at each MoveRobot stage, for every
+    reached run; each term is a loss (not negative), and a run that crosses the
+    room drives most of the way at top speed."""
+    reached = [o for o in serial if o["status"] == "reached" and o["breakdown"]]
+    assert len(reached) >= 6
+    for o in reached:
+        terms = [o["breakdown"][key] for key, _ in bench.BREAKDOWN]
+        assert min(terms) >= 0.0
+        assert o["path_ratio"] + sum(terms) == pytest.approx(o["ratio"], rel=1e-3)
+    # With no obstacle, the base drives at top speed nearly all the way.
+    assert min(o["path_ratio"] / o["ratio"] for o in reached if o["k"] == 0) > 0.85
+    row = bench.summarize(reached)[0]["breakdown"]
+    assert row["path"] + sum(row[key] for key, _ in bench.BREAKDOWN) == pytest.approx(
+        row["ratio"], rel=1e-3)
+
+
+def test_time_breakdown_needs_a_time_to_goal():
+    traj = {"t": [0.0, 0.01], "drive_speeds": [[1.0] * 4] * 2}
+    assert bench.time_breakdown(traj, None, 1.0) is None
+    assert bench.time_breakdown(traj, 1.0, 0.0) is None

@@ -360,6 +360,30 @@ def _base_force(robot, angle, magnitude=0.1):
                                   0.0]], torque=[[0.0, 0.0, 0.0]])
 
 
+@pytest.mark.parametrize("steer,wheels_stage", [(0.0, 0.25), (np.pi / 3, 0.125),
+                                                (-2 * np.pi / 3, 0.125)])
+def test_drive_speeds_split_the_speed_by_stage(robot, steer, wheels_stage):
+    """`drive_speeds`: |f| / c, then |f . w| / c with the wheels where they are
+    (either way along the line), then after the speed limits, capped at the
+    drive's limit: a force of 0.5 along x with drive damping 2 asks for 0.25 m/s,
+    wheels 60 degrees off it get half of that, and a force of 5 is capped."""
+    q = robot.default_positions()
+    q[robot.q_index["steer"]] = steer
+    move = MoveRobot(robot, 1, steering="force")
+    ctx = move.CreateDefaultContext()
+    move.GetInputPort("position").FixValue(ctx, q)
+    move.GetInputPort("damping").FixValue(ctx, np.full(7, 2.0))
+    move.GetInputPort("wrenches_0").FixValue(ctx, _base_force(robot, 0.0, 0.5))
+    speeds = move.GetOutputPort("drive_speeds").Eval(ctx)
+    assert speeds == pytest.approx([0.25, wheels_stage, wheels_stage, wheels_stage])
+    assert abs(move.GetOutputPort("rates").Eval(ctx)[1]) == pytest.approx(speeds[3])
+    move.GetInputPort("wrenches_0").FixValue(ctx, _base_force(robot, 0.0, 5.0))
+    top = robot.rate_limits[1]
+    speeds = move.GetOutputPort("drive_speeds").Eval(ctx)
+    assert speeds[0] == pytest.approx(top)
+    assert speeds[1] == pytest.approx(min(top, 2.5 * abs(np.cos(steer))))
+
+
 @pytest.mark.parametrize("first,second", [(0.3, 0.302), (np.pi / 2 - 0.001,
                                                           -np.pi / 2 + 0.001)])
 def test_steering_feedforward_adds_the_rate_of_the_force_line(robot, first, second):
