@@ -1086,8 +1086,11 @@ def _parse_variant(text: str) -> tuple[str, dict]:
                          f"got {text!r}")
     path = Path(value)
     try:
-        overrides = yaml.safe_load(path.read_text()) if path.is_file() \
-            else yaml.safe_load(value)
+        is_file = path.is_file()
+    except OSError:  # inline YAML longer than a file name may be
+        is_file = False
+    try:
+        overrides = yaml.safe_load(path.read_text()) if is_file else yaml.safe_load(value)
     except (OSError, yaml.YAMLError) as e:
         raise BenchError(f"--variant {name}: cannot read overrides: "
                          f"{str(e).splitlines()[0]}") from None

@@ -189,3 +189,17 @@ def test_time_breakdown_needs_a_time_to_goal():
     traj = {"t": [0.0, 0.01], "drive_speeds": [[1.0] * 4] * 2}
     assert bench.time_breakdown(traj, None, 1.0) is None
     assert bench.time_breakdown(traj, 1.0, 0.0) is None
+
+
+def test_a_long_inline_variant_is_yaml_not_a_file_name():
+    """Inline overrides longer than a file name may be (255 bytes) still parse."""
+    gains = ", ".join(f"{j}: {{values: [0.3]}}" for j in (
+        "steer", "drive", "waist", "shoulder", "elbow", "wrist_tilt", "wrist_twist"))
+    text = (f"long={{controller: {{avoid_obstacles: {{gain: 0.5, influence: 0.35, "
+            f"circulation: 1.0, margin: 0.05}}, "
+            f"damping: {{{gains}}}}}}}")
+    assert len(text.partition("=")[2]) > 255
+    name, overrides = bench._parse_variant(text)
+    assert name == "long"
+    assert overrides["controller"]["avoid_obstacles"]["influence"] == 0.35
+    assert overrides["controller"]["damping"]["elbow"] == {"values": [0.3]}
