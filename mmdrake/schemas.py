@@ -324,6 +324,9 @@ class AvoidStaticObstacles(LeafSystem):
              range, so neighbours cannot cancel each other. With `route_heading`
              connected (the pilot's navigator), the side is the planned route's
              instead: toward its waypoint, where the shortest way round goes.
+             The optional input `repulsion_scale` (the pilot's final approach)
+             scales it with the repulsion: at full strength against scaled fields
+             it would drive the base round the obstacle, away from the goal.
            - goal relief (`goal_relief` = rho > 0): within rho of the goal the arm's
              repulsion is scaled by (d_goal / rho)^2, so a goal next to an obstacle
              stays reachable (Ge and Cui 2000's goal-nonreachable-with-obstacles-
@@ -520,7 +523,8 @@ class AvoidStaticObstacles(LeafSystem):
             sense = context.get_discrete_state(self._sense).get_value()[0]
             R = self._base_repulsion(prox)
             if sense != 0.0 and R.any():
-                f = gain * sense * np.array([-R[1], R[0], 0.0])
+                # Scaled with the repulsion it turns (the pilot's final approach).
+                f = gain * scale * sense * np.array([-R[1], R[0], 0.0])
                 body.append(self._base_body)
                 p_BP.append(np.zeros(3))
                 force.append(f)

@@ -307,11 +307,12 @@ def test_waist_detour_turns_the_long_way_only_across_the_blind_sector(robot):
 def test_circulation_zero_is_off_with_the_pilot_on_until_it_follows_a_boundary():
     """`circulation: 0` switches the tangential field off under the default method
     (the pilot drives its scale input); the pilot's boundary following (scale > 1)
-    still turns it on, at that scale."""
+    still turns it on, at that scale; the final approach's repulsion scale scales
+    it too."""
     ob = {"name": "ball", "shape": {"__tag__": "Sphere", "radius": 0.2},
           "position": [1.0 + BASE_RADIUS + 0.1 + 0.2, 4.2, 0.3]}
 
-    def circulation(c, scale):
+    def circulation(c, scale, repulsion=1.0):
         built = _built({"obstacles": [ob], "start": {"base_x": 1.0},
                         "controller": {"avoid_obstacles": {"circulation": c}}},
                        method="default")
@@ -321,12 +322,15 @@ def test_circulation_zero_is_off_with_the_pilot_on_until_it_follows_a_boundary()
         avoid_ctx = built.avoid.GetMyMutableContextFromRoot(ctx)
         avoid_ctx.get_mutable_discrete_state(0).SetFromVector([1.0])  # a sense chosen
         built.avoid.GetInputPort("circulation_scale").FixValue(avoid_ctx, [scale])
+        built.avoid.GetInputPort("repulsion_scale").FixValue(avoid_ctx, [repulsion])
         w = built.avoid.GetOutputPort("wrenches").Eval(avoid_ctx)
         rows = [i for i, s in enumerate(w.source) if s == "circulation"]
         return np.linalg.norm(w.force[rows[0]]) if rows else 0.0
 
     assert circulation(0.0, 1.0) == 0.0
     on = circulation(1.0, 1.0)
+    # The pilot's final approach scales the repulsion, and the circulation with it.
+    assert circulation(1.0, 1.0, repulsion=0.1) == pytest.approx(0.1 * on)
     assert on > 0.0
     assert circulation(0.0, 3.0) == pytest.approx(3.0 * on)
     assert circulation(1.0, 3.0) == pytest.approx(3.0 * on)

@@ -151,6 +151,39 @@ def test_the_final_approach_reaches_a_goal_low_beside_the_base():
     assert np.all(final.trajectory["self_clearance"] > 0.0)
 
 
+# A goal low beside a box face, with two cylinders behind the box (suite scene
+# floor s62, K = 3): the arm stalls 0.13 m off the goal, the box's field against
+# the goal's pull, and the pilot makes its final approach.
+BESIDE_BOX = {
+    "start": {"base_x": 4.6559, "base_y": 5.4866, "steer": 1.7637, "waist": -0.6,
+              "shoulder": 0.15, "elbow": 0.3, "wrist_tilt": 0.3},
+    "goal": [4.2086, 3.4722, 0.5539], "room": {"size": [8.0, 8.0]},
+    "obstacles": [
+        {"name": "post", "shape": {"__tag__": "Cylinder", "radius": 0.1072,
+                                   "length": 0.8827}, "position": [4.0774, 4.7312, 0.4414]},
+        {"name": "box", "shape": {"__tag__": "Box", "size": [0.3679, 0.4631, 0.5248]},
+         "position": [4.3659, 3.8921, 0.2624]},
+        {"name": "drum", "shape": {"__tag__": "Cylinder", "radius": 0.1749,
+                                   "length": 0.4979}, "position": [4.5001, 4.4055, 0.249]}]}
+
+
+def test_the_final_approach_keeps_the_base_by_a_goal_beside_a_box():
+    """The final approach scales the circulation with the repulsion it turns: at
+    full strength against the scaled fields it drove the base 1.4 m round the box,
+    away from the goal, and the pilot gave up. Now the base stays by the goal and
+    the arm reaches it, clear of the box and of the base."""
+    result = run_scenario(scenario_from_data(BESIDE_BOX, "beside_box"))
+    assert result.status == "reached", result.report
+    events = result.report["pilot_events"]
+    start = [e["time"] for e in events if e["action"] == "final approach"]
+    assert start and "gave up" not in actions(result)
+    q = result.trajectory["q"][int(round(start[0] / 0.01)):]
+    base_to_goal = np.linalg.norm(q[:, :2] - np.array(BESIDE_BOX["goal"][:2]), axis=1)
+    assert base_to_goal.max() < base_to_goal[0] + 0.05
+    assert result.report["min_clearance"] > 0.0
+    assert result.report["min_self_clearance"] > 0.0
+
+
 # Spheres round a goal behind the arm's blind sector: the base brushes past and
 # the waist, pulled the short way, winds into its limit (suite scene s11, K = 3,
 # with the paper runs' field and the circulation going the goal's way round; the
