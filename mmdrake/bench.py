@@ -403,19 +403,17 @@ def time_breakdown(traj: dict, time_to_goal: float, lower: float) -> dict | None
 
     Until the goal, T = L / V + sum over steps of (V - v) dt / V, L the base's path
     and V its top speed, and V - v splits into the drops between the `drive_speeds`
-    stages; divided by T_lb, each term is a share of the time ratio. None without a
-    time to goal or a bound.
+    stages (`run.drive_time_split`); divided by T_lb, each term is a share of the
+    time ratio. None without a time to goal or a bound.
     """
-    if time_to_goal is None or not lower > 0 or not len(traj["t"]):
-        return None
+    from mmdrake.run import drive_time_split
+
     t = traj["t"]
-    steps = t < time_to_goal - 1e-9
-    dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
-    speeds = traj["drive_speeds"][steps]
-    stages = np.column_stack((np.full(len(speeds), DRIVE_SPEED_LIMIT), speeds))
-    drops = np.maximum(stages[:, :-1] - stages[:, 1:], 0.0)  # rounding
-    lost = drops.sum(axis=0) * dt / DRIVE_SPEED_LIMIT
-    return {key: float(v / lower) for (key, _), v in zip(BREAKDOWN, lost, strict=True)}
+    if time_to_goal is None or not lower > 0 or not len(t):
+        return None
+    period = float(t[1] - t[0]) if len(t) > 1 else 0.0
+    split = drive_time_split(traj, time_to_goal, period)
+    return {key: split[key] / lower for key, _ in BREAKDOWN}
 
 
 def run_scene(task: SceneTask) -> dict:

@@ -14,7 +14,10 @@ from pydrake.systems.framework import EventStatus
 
 from mmdrake import scenario as sc
 from mmdrake.diagram import MobileManipulatorDiagram, build_diagram
-from mmdrake.robot import RATES
+from mmdrake.robot import DRIVE_SPEED_LIMIT, RATES
+
+# MoveRobot's `drive_speeds` stages, in order: what each drop between them is.
+SPEED_STAGES = ("force", "wheels", "limits", "damper")
 
 
 @dataclasses.dataclass
@@ -72,6 +75,23 @@ def _finite_or_none(x):
     return None if x is None or not math.isfinite(x) else float(x)
 
 
+def drive_time_split(traj: dict, until: float, period: float) -> dict[str, float]:
+    """The run's time before `until` (s), split: `top_speed`, the time the base's
+    path takes at its top speed, plus the time lost at each of MoveRobot's
+    `drive_speeds` stages (SPEED_STAGES: a weak pseudo-force, wheels off its line,
+    the speed limits, the damper). Each step of the period lost (V - v) dt / V in
+    all, V the top speed and v the commanded drive, so the parts add up to the
+    steps' time."""
+    speeds = np.asarray(traj["drive_speeds"], dtype=float).reshape(-1, 4)
+    speeds = speeds[np.asarray(traj["t"]) < until - 1e-9]
+    stages = np.column_stack((np.full(len(speeds), DRIVE_SPEED_LIMIT), speeds))
+    drops = np.maximum(stages[:, :-1] - stages[:, 1:], 0.0)  # rounding
+    out = {"top_speed": float(speeds[:, -1].sum() * period / DRIVE_SPEED_LIMIT)}
+    out.update({key: float(v) for key, v in zip(
+        SPEED_STAGES, drops.sum(axis=0) * period / DRIVE_SPEED_LIMIT, strict=True)})
+    return out
+
+
 def make_report(built: MobileManipulatorDiagram, status: str, traj: dict,
                 wall_time: float) -> dict:
     """The run report: status, time to goal, clearance, path, peak speeds."""
@@ -93,6 +113,8 @@ def make_report(built: MobileManipulatorDiagram, status: str, traj: dict,
     min_clearance, part, obstacle = built.monitor.closest
     self_clearance, self_a, self_b = built.monitor.self_closest
     sim_time = float(t[-1]) if len(t) else 0.0
+    ended = built.monitor.status_time if built.monitor.status_time is not None \
+        else sim_time + h
     return {
         "scenario": s.name,
         "status": status,
@@ -113,6 +135,7 @@ def make_report(built: MobileManipulatorDiagram, status: str, traj: dict,
             built.monitor.part_clearance.items())},
         "base_path_length": path,
         "base_straight_line": float(np.linalg.norm(xy[-1] - xy[0])) if len(t) else 0.0,
+        "drive_time_split_s": drive_time_split(traj, ended, h),
         "peak_speeds": peak,
         "speed_limits": limits,
         "peak_commanded_rates": {n: float(np.abs(rates[:, i]).max(initial=0.0))

@@ -185,6 +185,12 @@ def test_time_breakdown_adds_up_to_the_time_ratio(serial):
         row["ratio"], rel=1e-3)
 
 
+def test_time_breakdown_terms_are_the_run_reports_stages():
+    from mmdrake.run import SPEED_STAGES
+
+    assert tuple(key for key, _ in bench.BREAKDOWN) == SPEED_STAGES
+
+
 def test_time_breakdown_needs_a_time_to_goal():
     traj = {"t": [0.0, 0.01], "drive_speeds": [[1.0] * 4] * 2}
     assert bench.time_breakdown(traj, None, 1.0) is None

@@ -66,6 +66,25 @@ def test_obstacles_bend_the_base_path_and_repel_the_arm(paper_runs, key):
     assert 0.0 < arm < influence, parts
 
 
+@pytest.mark.parametrize("key", sorted(PAPER))
+def test_the_run_report_splits_the_time_to_goal(paper_runs, key):
+    """`drive_time_split_s`: the base's path at top speed plus the time lost at
+    each MoveRobot stage is the time to goal, to a step; the paper's method has
+    no damper, so it loses nothing there."""
+    from mmdrake.robot import DRIVE_SPEED_LIMIT
+    from mmdrake.run import SPEED_STAGES
+
+    report = paper_runs[key].report
+    split = report["drive_time_split_s"]
+    assert list(split) == ["top_speed", *SPEED_STAGES]
+    assert min(split.values()) >= 0.0
+    assert sum(split.values()) == pytest.approx(report["time_to_goal"],
+                                                abs=report["control_period"])
+    assert split["top_speed"] * DRIVE_SPEED_LIMIT == pytest.approx(
+        report["base_path_length"], rel=1e-3)
+    assert split["damper"] == 0.0
+
+
 def test_constant_damping_walks_like_frankenstein(paper_runs):
     """Figure 4 (4.4): with constant, equal damping the arm reaches out at once and
     the base carries it, nearly fully extended, while still far from the goal."""
