@@ -161,3 +161,20 @@ def test_diagram_svg_is_valid_svg_naming_the_parts(tmp_path):
                  "artificial_damping", "scene_graph", "position_to_pose",
                  "meshcat_visualizer(scene)", "wrenches_0", "wrenches_1", "rates"):
         assert name in text, name
+
+
+def test_time_plots_show_the_speed_the_force_asks_for(runs):
+    """The base panel draws the drive speed the base's pseudo-force asks for
+    (MoveRobot's first `drive_speeds` stage) beside the commanded drive."""
+    import matplotlib.pyplot as plt
+
+    fig = figures.time_plots(runs["with"])
+    try:
+        lines = {ln.get_label(): ln for ln in fig.axes[0].get_lines()}
+        asked = lines["speed the force asks (m/s)"].get_ydata()
+        speeds = runs["with"].trajectory["drive_speeds"]
+        assert np.array_equal(asked, speeds[:, 0])
+        drive = np.abs(lines["drive (m/s)"].get_ydata())
+        assert np.all(drive <= asked + 1e-9)  # the stages only take speed away
+    finally:
+        plt.close(fig)
