@@ -39,6 +39,7 @@ import yaml
 from mmdrake import scenes
 from mmdrake.outputs import atomic_path, write_json, write_text
 from mmdrake.robot import DRIVE_SPEED_LIMIT
+from mmdrake.run import SPEED_STAGES
 from mmdrake.scenario import ScenarioError
 
 DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
@@ -388,31 +389,25 @@ def _median(values):
     return statistics.median(values) if values else None
 
 
-# The time breakdown's terms: what each stage of MoveRobot's `drive_speeds` costs.
-BREAKDOWN = (
-    ("force", "the base's summed pseudo-force asks for less than top speed (fields "
-     "cancelling the goal's pull, the base waiting for the arm)"),
-    ("wheels", "wheels off the force's line (turning, at most 75 deg/s)"),
-    ("limits", "the speed limits (scaled with the arm's joint rates)"),
-    ("damper", "the velocity damper"),
-)
+# The time breakdown's terms: what each stage of MoveRobot's `drive_speeds` costs
+# (the run report's `drive_time_split_s`, in the same order).
+_BREAKDOWN_TEXT = {
+    "force": "the base's summed pseudo-force asks for less than top speed (fields "
+             "cancelling the goal's pull, the base waiting for the arm)",
+    "wheels": "wheels off the force's line (turning, at most 75 deg/s)",
+    "limits": "the speed limits (scaled with the arm's joint rates)",
+    "damper": "the velocity damper",
+}
+BREAKDOWN = tuple((key, _BREAKDOWN_TEXT[key]) for key in SPEED_STAGES)
 
 
-def time_breakdown(traj: dict, time_to_goal: float, lower: float) -> dict | None:
-    """T / T_lb = path ratio + the speed lost at each of MoveRobot's stages.
-
-    Until the goal, T = L / V + sum over steps of (V - v) dt / V, L the base's path
-    and V its top speed, and V - v splits into the drops between the `drive_speeds`
-    stages (`run.drive_time_split`); divided by T_lb, each term is a share of the
-    time ratio. None without a time to goal or a bound.
-    """
-    from mmdrake.run import drive_time_split
-
-    t = traj["t"]
-    if time_to_goal is None or not lower > 0 or not len(t):
+def time_breakdown(report: dict, lower: float) -> dict | None:
+    """T / T_lb = path ratio + the speed lost at each of MoveRobot's stages: the
+    run report's `drive_time_split_s` (the time until the goal, split) over T_lb.
+    None without a time to goal or a bound."""
+    if report["time_to_goal"] is None or not lower > 0:
         return None
-    period = float(t[1] - t[0]) if len(t) > 1 else 0.0
-    split = drive_time_split(traj, time_to_goal, period)
+    split = report["drive_time_split_s"]
     return {key: split[key] / lower for key, _ in BREAKDOWN}
 
 
@@ -469,7 +464,7 @@ def run_scene(task: SceneTask) -> dict:
         path_ratio=r["base_path_length"] / straight if straight > 0 else None,
         steer_saturated_s=float(np.sum(np.abs(steer) >= 0.99 * limit)
                                 * scenario.control_period),
-        breakdown=time_breakdown(result.trajectory, ttg, lower))
+        breakdown=time_breakdown(r, lower))
     return out
 
 

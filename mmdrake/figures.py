@@ -366,12 +366,10 @@ def time_plots(result):
     if len(t):
         ax.plot(t, rates[:, i_drive], lw=1.6, label="drive (m/s)")
         ax.plot(t, rates[:, i_steer], lw=1.6, label="steer (rad/s)")
-        speeds = traj.get("drive_speeds")
-        if speeds is not None and len(speeds):
-            # What the base's pseudo-force asks for with the wheels on its line:
-            # the gap to |drive| is the wheels, the speed limits and the damper.
-            ax.plot(t, speeds[:, 0], color="0.45", lw=1.0, ls="--",
-                    label="speed the force asks (m/s)")
+        # What the base's pseudo-force asks for with the wheels on its line: the
+        # gap to |drive| is the wheels, the speed limits and the damper.
+        ax.plot(t, traj["drive_speeds"][:, 0], color="0.45", lw=1.0, ls="--",
+                label="speed the force asks (m/s)")
     ax.set_ylabel("base")
     ax.legend(fontsize=8, loc="upper right", ncol=2)
     ax.set_title(f"Commanded joint rates, distance to goal and clearance: "

@@ -192,9 +192,14 @@ def test_time_breakdown_terms_are_the_run_reports_stages():
 
 
 def test_time_breakdown_needs_a_time_to_goal():
-    traj = {"t": [0.0, 0.01], "drive_speeds": [[1.0] * 4] * 2}
-    assert bench.time_breakdown(traj, None, 1.0) is None
-    assert bench.time_breakdown(traj, 1.0, 0.0) is None
+    split = {"top_speed": 1.0, "force": 0.1, "wheels": 0.2, "limits": 0.0, "damper": 0.3}
+    assert bench.time_breakdown({"time_to_goal": None, "drive_time_split_s": split},
+                                1.0) is None
+    assert bench.time_breakdown({"time_to_goal": 1.6, "drive_time_split_s": split},
+                                0.0) is None
+    assert bench.time_breakdown({"time_to_goal": 1.6, "drive_time_split_s": split},
+                                2.0) == {"force": 0.05, "wheels": 0.1, "limits": 0.0,
+                                         "damper": 0.15}
 
 
 def test_a_long_inline_variant_is_yaml_not_a_file_name():
