@@ -646,6 +646,37 @@ def summarize(outcomes: list[dict]) -> list[dict]:
     return rows
 
 
+def envelope(outcomes: list[dict]) -> list[dict]:
+    """Per (family, K) with two or more variants: the best of them scene by scene,
+    over the reachable scenes. This is the virtual best (what a selector that knew
+    each scene's fastest variant would get), an upper bound on what choosing among
+    these variants per task can give: how many scenes some variant reaches, the
+    median over those of the least T/T_lb, and how often each variant is the
+    fastest (ties go to the first listed)."""
+    variants = list(dict.fromkeys(o["variant"] for o in outcomes))
+    if len(variants) < 2:
+        return []
+    cells: dict[tuple, dict] = {}
+    for o in outcomes:
+        if o["reachable"]:
+            cells.setdefault((o["family"], o["k"]), {}).setdefault(
+                o["seed"], {})[o["variant"]] = o
+    rows = []
+    for (family, k), by_seed in cells.items():
+        best, fastest = [], dict.fromkeys(variants, 0)
+        for runs in by_seed.values():
+            ratios = [(runs[v]["ratio"], v) for v in variants if v in runs
+                      and runs[v]["status"] == "reached" and runs[v]["ratio"] is not None]
+            if ratios:
+                ratio, winner = min(ratios, key=lambda rv: rv[0])
+                best.append(ratio)
+                fastest[winner] += 1
+        rows.append({"family": family, "k": k, "variants": variants,
+                     "reachable_scenes": len(by_seed), "reached": len(best),
+                     "median_time_ratio": _median(best), "fastest": fastest})
+    return rows
+
+
 # ----------------------------------------------------------------------------- plots
 
 
@@ -878,6 +909,7 @@ def bench(opts: BenchOptions, progress=None) -> dict:
             "workers": opts.workers or os.cpu_count(), "scheduler": opts.scheduler,
             "wall_s": time.perf_counter() - t1,
             "summary": summarize(outcomes),
+            "envelope": envelope(outcomes),
             "outcomes": outcomes}
     report["wall_s"] = time.perf_counter() - t0
     try:
@@ -997,6 +1029,7 @@ def markdown(report: dict, plots: dict | None = None) -> str:
               _f(r["min_clearance"], ".3f"), _f(r["min_self_clearance"], ".3f")]
              for r in suite["summary"]])
         lines += _breakdown_section(suite["summary"])
+        lines += _envelope_section(suite.get("envelope"))
         if "failures" in plots:
             lines += ["", f"![failed scenes]({plots['failures']})"]
         failed = [o for o in suite["outcomes"]
@@ -1039,6 +1072,24 @@ def _breakdown_section(summary: list[dict]) -> list[str]:
         [[r["variant"], r["family"], r["k"], r["breakdown"]["runs"],
           f"{r['breakdown']['ratio']:.2f}", f"{r['breakdown']['path']:.2f}"]
          + [f"{r['breakdown'][key]:.2f}" for key, _ in BREAKDOWN] for r in rows])
+    return lines
+
+
+def _envelope_section(rows: list[dict] | None) -> list[str]:
+    """The table of the best variant per scene (`bench.envelope`)."""
+    if not rows:
+        return []
+    lines = ["", "### The best of the variants, scene by scene", "",
+             "For each reachable scene, the fastest variant that reached it: the "
+             "virtual best, what choosing the right variant for each task would give "
+             "with perfect foresight (`bench.envelope`). It bounds what selecting "
+             "among these variants can gain; it is not a controller.", ""]
+    lines += _table(
+        ["family", "K", "reachable", "reached by some variant", "median best T/T_lb",
+         "fastest (scenes)"],
+        [[r["family"], r["k"], r["reachable_scenes"], r["reached"],
+          _f(r["median_time_ratio"], ".2f"),
+          ", ".join(f"{v} {n}" for v, n in r["fastest"].items())] for r in rows])
     return lines
 
 

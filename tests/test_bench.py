@@ -76,6 +76,26 @@ def test_classify_and_summarize():
     assert r["success"] == 0  # both reached runs touched something
 
 
+def test_envelope_takes_the_fastest_variant_per_scene():
+    def run(variant, seed, status="reached", ratio=None, reachable=True, k=3):
+        return {"variant": variant, "family": "floor", "k": k, "seed": seed,
+                "status": status, "ratio": ratio, "reachable": reachable}
+
+    outcomes = [run("a", 0, ratio=1.5), run("b", 0, ratio=1.2),
+                run("a", 1, ratio=2.0), run("b", 1, status="stuck"),
+                run("a", 2, status="timeout"), run("b", 2, status="stuck"),
+                run("a", 3, ratio=1.0, reachable=False), run("b", 3, ratio=1.0,
+                                                             reachable=False),
+                run("a", 4, ratio=3.0), run("b", 4, ratio=3.0)]
+    (row,) = bench.envelope(outcomes)
+    # Scene 3 is unreachable and left out; scene 2 is reached by neither.
+    assert (row["reachable_scenes"], row["reached"]) == (4, 3)
+    assert row["median_time_ratio"] == 2.0  # of 1.2, 2.0 and 3.0
+    assert row["fastest"] == {"a": 2, "b": 1}  # the tie on scene 4 goes to a
+    assert bench.envelope([o for o in outcomes if o["variant"] == "a"]) == []
+    assert "| floor | 3 | 4 | 3 | 2.00 | a 2, b 1 |" in bench._envelope_section([row])
+
+
 def test_bench_quick_cli_end_to_end(tmp_path, capsys):
     out = tmp_path / "bench"
     assert main(["bench", "--quick", "--out", str(out)]) == 0
