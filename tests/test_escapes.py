@@ -346,6 +346,25 @@ FENCE = {"start": {"base_x": 1.0, "base_y": 2.5}, "goal": [4.5, 2.9, 0.7],
          "obstacles": [box("fence", [2.6, 3.4, 0.5], [0.3, 2.8, 1.0])]}
 
 
+def test_following_a_route_steers_without_reversals():
+    """The pilot moves the route's waypoint in steps, every check; move-to-waypoint
+    glides its aim after it, so while the route is followed the steering command
+    never flips from one half of its range to the other from one step to the next
+    (an aim that jumped with it did so 16 times in this run). The route's start, a change of
+    plan, is left out."""
+    run = run_scenario(load_scenario(ROOT / "diagrams" / "pilot_pocket.yaml"))
+    events = {e["action"]: e["time"] for e in run.report["pilot_events"]}
+    assert run.status == "reached" and {"route", "route done"} <= set(events)
+    t = run.trajectory["t"]
+    steer = run.trajectory["rates"][:, 0]
+    half = 0.5 * run.built.robot.rate_limits[0]
+    flips = ((np.abs(steer[1:]) > half) & (np.abs(steer[:-1]) > half)
+             & (np.sign(steer[1:]) != np.sign(steer[:-1])))
+    during = (t[1:] > events["route"] + 0.05) & (t[1:] < events["route done"])
+    assert during.sum() > 300  # the route is followed for seconds
+    assert not (flips & during).any(), t[1:][flips & during]
+
+
 def test_circulation_goes_round_the_way_the_route_goes():
     """The fence spans y 2.0-4.8 and the goal is at y 2.9: the goal's side sends
     the base over the long end; the planned route's side, the default, goes round
