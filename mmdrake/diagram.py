@@ -272,7 +272,7 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
                         pilot.GetInputPort("goal_distance"))
         builder.Connect(position, pilot.GetInputPort("position"))
         waypoint = builder.AddSystem(MoveToWaypoint(
-            robot, steer_gain=cfg.move_to_goal.steer_gain, period=s.control_period))
+            robot, steer_gain=cfg.move_to_goal.steer_gain))
         waypoint.set_name("move_to_waypoint")
         builder.Connect(position, waypoint.GetInputPort("position"))
         builder.Connect(pilot.GetOutputPort("waypoint"),

@@ -97,7 +97,11 @@ class Pilot(LeafSystem):
     the goal's pull, scale of circulation, scale of the repulsive fields, and the
     waist's unwinding switch.
     Output `waypoint` (3): x, y and gain for the move-to-waypoint schema (gain 0
-    except while a route is followed).
+    except while a route is followed). The navigator's waypoint moves at each
+    check; the output glides after it (first order, time constant the check
+    period), so the base's pull turns smoothly: a step would reach the wheels as a
+    one-step full-rate steering command (MoveRobot's feed-forward of the line's
+    turn).
     Output `failed` (1): 1 once the pilot has given up.
     Output `route_heading` (3): x, y of the navigator's waypoint from the base's
     position and 1, or zeros without a navigator or a route (built on the first
@@ -106,14 +110,16 @@ class Pilot(LeafSystem):
     State (`_S` names the entries): the stage; the best goal distance and its time;
     the best distance and the time when the escapes went on; the time spent
     escaping in all; the best route cost-to-go and its time; the routes started;
-    the waypoint; the unwindings started. While escaping, only progress of
+    the waypoint; the unwindings started; where the waypoint output was when the
+    waypoint last moved, and when. While escaping, only progress of
     `resume_progress` counts (noise alone makes small gains); a run that has spent
     `give_up_after` seconds escaping ends.
     """
 
     _S = {name: i for i, name in enumerate((
         "stage", "best", "best_time", "escape_best", "escape_start", "escaped",
-        "route_best", "route_time", "routes", "wx", "wy", "unwinds"))}
+        "route_best", "route_time", "routes", "wx", "wy", "unwinds", "px", "py",
+        "wt"))}
 
     def __init__(self, config: sc.PilotConfig, robot: RobotModel, goal, *,
                  navigator: Callable[[], Navigator | None] | None = None,
@@ -141,7 +147,7 @@ class Pilot(LeafSystem):
         self.DeclareVectorOutputPort("escape", BasicVector(6), self._calc_escape,
                                      {self.xd_ticket()})
         self.DeclareVectorOutputPort("waypoint", BasicVector(3), self._calc_waypoint,
-                                     {self.xd_ticket()})
+                                     {self.xd_ticket(), self.time_ticket()})
         self.DeclareVectorOutputPort("failed", BasicVector(1), self._calc_failed,
                                      {self.xd_ticket()})
         self.DeclareVectorOutputPort("route_heading", BasicVector(3),
@@ -253,6 +259,7 @@ class Pilot(LeafSystem):
         x[S["stage"]], x[S["routes"]] = ROUTE, x[S["routes"]] + 1
         x[S["route_best"]], x[S["route_time"]] = cost, t
         x[S["wx"]], x[S["wy"]] = waypoint
+        x[S["px"]], x[S["py"]], x[S["wt"]] = waypoint[0], waypoint[1], t
         why = ("planned before the start" if t == 0.0 else
                f"no progress for {self._config.patience:.1f} s at "
                f"{x[S['best']]:.2f} m from the goal")
@@ -278,7 +285,9 @@ class Pilot(LeafSystem):
             self._escape(x, t, f"no progress along the route for {cfg.patience:.1f} s:"
                          " noise and avoid-past on")
         else:
+            x[S["px"]], x[S["py"]] = self._aim(x, t)
             x[S["wx"]], x[S["wy"]] = waypoint
+            x[S["wt"]] = t
 
     def _stage(self, context) -> float:
         return context.get_discrete_state(self._state).get_value()[0]
@@ -300,7 +309,15 @@ class Pilot(LeafSystem):
         x = context.get_discrete_state(self._state).get_value()
         S = self._S
         gain = self._config.route_gain if x[S["stage"]] == ROUTE else 0.0
-        output.SetFromVector([x[S["wx"]], x[S["wy"]], gain])
+        output.SetFromVector([*self._aim(x, context.get_time()), gain])
+
+    def _aim(self, x, t: float) -> tuple[float, float]:
+        """Where the waypoint output is at time t: from where it was when the
+        waypoint last moved, gliding after it with the check period's time constant."""
+        S = self._S
+        k = math.exp(-(t - x[S["wt"]]) / self._check_period)
+        return (x[S["wx"]] + k * (x[S["px"]] - x[S["wx"]]),
+                x[S["wy"]] + k * (x[S["py"]] - x[S["wy"]]))
 
     def _calc_route_heading(self, context, output):
         nav = self.navigator()

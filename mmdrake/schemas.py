@@ -675,52 +675,25 @@ class MoveToWaypoint(LeafSystem):
     with a steering pseudo-torque toward it. The pilot sets the waypoint along a
     planned route (navigator) and the gain to 0 when no route is followed.
     Inputs `position` (nq) and `waypoint` (3: x, y, gain); output `wrenches`.
-
-    The pilot moves the waypoint in steps (at each of its checks, 0.1 s); the
-    schema aims at a point that follows it with time constant `glide` (s, the
-    check period by default), so the force's line turns smoothly instead of
-    jumping: a jump would reach the wheels as a one-step full-rate steering
-    command (MoveRobot's feed-forward of the line's turn). A route starts at its
-    first waypoint.
     """
 
-    def __init__(self, robot: RobotModel, *, steer_gain: float = 1.0,
-                 glide: float = 0.1, period: float = 0.01):
+    def __init__(self, robot: RobotModel, *, steer_gain: float = 1.0):
         super().__init__()
-        if not glide >= 0.0:
-            raise ValueError(f"glide must be >= 0, got {glide}")
         self._steer_gain = float(steer_gain)
         self._base = np.array([robot.base_body])
         self._i_xy = [robot.q_index["base_x"], robot.q_index["base_y"]]
         self._i_steer = robot.q_index["steer"]
-        self._alpha = 1.0 if glide == 0.0 else min(1.0, period / glide)
         self._position_port = self.DeclareVectorInputPort("position", robot.nq)
         self._waypoint_port = self.DeclareVectorInputPort("waypoint", 3)
-        # The aim point (x, y) and whether a route was being followed.
-        self._aim = self.DeclareDiscreteState(3)
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update_aim)
         self.DeclareAbstractOutputPort(
             "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc)
 
-    def _update_aim(self, context, discrete_state):
-        wx, wy, gain = self._waypoint_port.Eval(context)
-        ax, ay, following = context.get_discrete_state(self._aim).get_value()
-        if gain == 0.0:
-            discrete_state.set_value(self._aim, [0.0, 0.0, 0.0])
-        elif not following:
-            discrete_state.set_value(self._aim, [wx, wy, 1.0])
-        else:
-            a = self._alpha
-            discrete_state.set_value(self._aim, [ax + a * (wx - ax),
-                                                 ay + a * (wy - ay), 1.0])
-
     def _calc(self, context, output):
-        gain = self._waypoint_port.Eval(context)[2]
-        wx, wy, following = context.get_discrete_state(self._aim).get_value()
+        wx, wy, gain = self._waypoint_port.Eval(context)
         q = self._position_port.Eval(context)
         dx, dy = wx - q[self._i_xy[0]], wy - q[self._i_xy[1]]
         r = math.hypot(dx, dy)
-        if gain == 0.0 or not following or r < 1e-9:
+        if gain == 0.0 or r < 1e-9:
             output.set_value(NO_WRENCHES)
             return
         steer = self._steer_gain * wrap_angle(math.atan2(dy, dx) - q[self._i_steer])

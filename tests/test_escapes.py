@@ -347,11 +347,11 @@ FENCE = {"start": {"base_x": 1.0, "base_y": 2.5}, "goal": [4.5, 2.9, 0.7],
 
 
 def test_following_a_route_steers_without_reversals():
-    """The pilot moves the route's waypoint in steps, every check; move-to-waypoint
-    glides its aim after it, so while the route is followed the steering command
-    never flips from one half of its range to the other from one step to the next
-    (an aim that jumped with it did so 16 times in this run). The route's start, a change of
-    plan, is left out."""
+    """The navigator's waypoint moves in steps, at the pilot's checks; the pilot's
+    waypoint output glides after it, so while the route is followed the steering
+    command never flips from one half of its range to the other from one step to
+    the next (an output that stepped with it did so 16 times in this run). The
+    route's start, a change of plan, is left out."""
     run = run_scenario(load_scenario(ROOT / "diagrams" / "pilot_pocket.yaml"))
     events = {e["action"]: e["time"] for e in run.report["pilot_events"]}
     assert run.status == "reached" and {"route", "route done"} <= set(events)
