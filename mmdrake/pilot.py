@@ -27,7 +27,9 @@ case of failure." Here:
   the base is within the arm's reach of the goal (at most `max_routes` routes a
   run, none whose penalised cost-to-go is below `route_min`: a base that near the
   goal's reach is not what holds the arm back, and such routes only end where they
-  began). When there is no route, or the final approach or the route stalls too,
+  began). When there is no route, or the final approach or the route stalls too
+  (a route stalls when neither its cost-to-go nor the end effector's distance to
+  the goal falls: the arm may be finishing the reach from where the base stands),
   it switches the escape schemas on (noise and avoid-past, paper 2.3); if that
   does not get it going within `follow_after` seconds it follows the obstacles'
   boundary (the goal's pull cut to `follow_goal_scale`, circulation raised by
@@ -281,9 +283,11 @@ class Pilot(LeafSystem):
             x[S["stage"]], x[S["best"]], x[S["best_time"]] = NOMINAL, np.inf, t
             self.log(t, "route done", "the base is within the arm's reach of the goal"
                      if cost == 0.0 else "the base left the planned routes")
-        elif t - x[S["route_time"]] >= cfg.patience:
-            self._escape(x, t, f"no progress along the route for {cfg.patience:.1f} s:"
-                         " noise and avoid-past on")
+        elif (t - x[S["route_time"]] >= cfg.patience
+              and t - x[S["best_time"]] >= cfg.patience):
+            self._escape(x, t, f"no progress along the route, nor of the end effector"
+                         f" toward the goal, for {cfg.patience:.1f} s: noise and "
+                         "avoid-past on")
         else:
             x[S["px"]], x[S["py"]] = self._aim(x, t)
             x[S["wx"]], x[S["wy"]] = waypoint

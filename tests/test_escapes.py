@@ -382,3 +382,48 @@ def test_circulation_goes_round_the_way_the_route_goes():
     assert "escapes on" not in actions(runs["route"])
     assert (runs["route"].report["time_to_goal"]
             < runs["goal"].report["time_to_goal"] - 1.0)
+
+
+class _StraightRoute:
+    """A navigator stand-in: the base 1 m (cost-to-go) from the goal's reach, the
+    waypoint fixed ahead, whatever the base does."""
+
+    def cost_at(self, x, y):
+        return 1.0
+
+    def waypoint(self, x, y, lookahead=1.0):
+        return np.array([x + 1.0, y])
+
+
+def _pilot_actions(goal_distance, duration=4.0):
+    """The pilot alone, its route planned first and never shortening, the end
+    effector's distance to the goal given as a function of time."""
+    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.systems.analysis import Simulator
+
+    from mmdrake.pilot import Pilot
+    from mmdrake.robot import RobotModel, add_robot
+    from mmdrake.scenario import PilotConfig
+
+    plant = MultibodyPlant(0.0)  # the pilot needs the joints only, no geometry
+    instance = add_robot(plant)
+    plant.Finalize()
+    robot = RobotModel(plant, instance)
+    pilot = Pilot(PilotConfig(plan_first=True), robot, [3.0, 0.0, 0.6],
+                  navigator=_StraightRoute)
+    simulator = Simulator(pilot)
+    context = simulator.get_mutable_context()
+    pilot.GetInputPort("position").FixValue(context, np.zeros(robot.nq))
+    for t in np.arange(0.0, duration, 0.1):
+        pilot.GetInputPort("goal_distance").FixValue(context, [goal_distance(t)])
+        simulator.AdvanceTo(t + 0.05)
+    return [e.action for e in pilot.events]
+
+
+def test_a_route_is_not_abandoned_while_the_end_effector_still_closes_in():
+    """A route whose cost-to-go stops falling is left for the escapes after the
+    patience (1.5 s), unless the end effector is still getting nearer the goal:
+    then the arm is finishing the reach from where the base stands, and noise would
+    only carry it off (held-out scene spheres K = 3 seed 1092 was lost that way)."""
+    assert _pilot_actions(lambda t: 1.0)[-1] == "escapes on"
+    assert _pilot_actions(lambda t: 1.0 - 0.2 * t) == ["route"]
