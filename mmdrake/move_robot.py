@@ -19,6 +19,7 @@ from mmdrake.pseudo_wrench import PseudoWrenches
 from mmdrake.robot import RATES, RobotModel
 
 SPEED_LIMIT_MODES = ("scale", "clip")
+OBSTACLE_DAMPER_MARGIN = 0.01  # m, the clearance the velocity damper keeps
 STEERING_MODES = ("paper", "force")
 
 
@@ -34,7 +35,8 @@ class MoveRobot(LeafSystem):
     `wrenches_0` ... `wrenches_{n-1}`, one per schema (n fixed when the diagram is built).
     Outputs: `rates` (7): steering rate (rad/s), drive speed along the wheels (m/s)
     and five arm joint rates (rad/s), for the kinematic integrator;
-    `pseudo_torques` (7): the pseudo-torques before damping, in the same order;
+    `pseudo_torques` (7): the pseudo-torques before damping, in the same order
+    (after sliding; zeros once a schema halts);
     `drive_speeds` (4, m/s): where the drive's speed goes, stage by stage, each
     capped at the drive's limit: the speed the base's pseudo-force would give
     with the wheels on its line (|f| / c), with the wheels where they are
@@ -85,7 +87,8 @@ class MoveRobot(LeafSystem):
     def __init__(self, robot: RobotModel, num_schemas: int, *,
                  speed_limits: str = "scale", steering: str = "paper",
                  force_steer_gain: float = 2.0, damper_rate: float = 0.0,
-                 damper_margin: float = 0.01, self_damper_margin: float = 0.01,
+                 damper_margin: float = OBSTACLE_DAMPER_MARGIN,
+                 self_damper_margin: float = 0.01,
                  slide_range: float = 0.0,
                  robot_geometries: dict | None = None, steer_feedforward: float = 0.0,
                  period: float = 0.01):
@@ -161,7 +164,8 @@ class MoveRobot(LeafSystem):
             lambda context, output: output.SetFromVector(self._rates.Eval(context)[1]),
             {self._rates.ticket()})
         self.DeclareVectorOutputPort("pseudo_torques", BasicVector(len(RATES)),
-                                     self._calc_pseudo_torques)
+                                     self._calc_pseudo_torques,
+                                     {self._torques.ticket()})
 
     def num_schemas(self) -> int:
         return len(self._wrench_ports)
@@ -254,8 +258,8 @@ class MoveRobot(LeafSystem):
         return PseudoWrenches.concatenate([p.Eval(context) for p in self._wrench_ports])
 
     def _calc_pseudo_torques(self, context, output):
-        q = self._position_port.Eval(context)
-        output.SetFromVector(self.rate_pseudo_torques(q, self._summed(context)))
+        torques = self._torques.Eval(context)
+        output.SetFromVector(np.zeros(len(RATES)) if torques is None else torques[0])
 
     def _calc_torques(self, context, value):
         wrenches = self._summed(context)

@@ -34,7 +34,9 @@ case of failure." Here:
   does not get it going within `follow_after` seconds it follows the obstacles'
   boundary (the goal's pull cut to `follow_goal_scale`, circulation raised by
   `follow_circulation`, or set to it when the scenario has it off, its sense held:
-  the reactive form of a bug algorithm, which gets out of pockets); it goes back
+  the reactive form of a bug algorithm, which gets out of pockets; a factor of 1
+  or less only scales the circulation, neither switching it on nor holding its
+  sense, which leaves the goal's cut alone); it goes back
   to nominal once progress resumes, and once the escapes have been on for
   `give_up_after` seconds in all, ends the run as failed instead of letting it run
   to the time limit.
@@ -81,6 +83,12 @@ def select_damping(s: sc.Scenario):
                             "the arm reaching out on the way")
 
 
+def _passed(elapsed: float, span: float) -> bool:
+    """elapsed >= span, for times that are sums and multiples of the check period
+    in floating point (1.5 s can come out as 1.4999999999999)."""
+    return elapsed >= span - 1e-9
+
+
 @dataclasses.dataclass
 class PilotEvent:
     """One decision of the pilot."""
@@ -114,8 +122,10 @@ class Pilot(LeafSystem):
     escaping in all; the best route cost-to-go and its time; the routes started;
     the waypoint; the unwindings started; where the waypoint output was when the
     waypoint last moved, and when. While escaping, only progress of
-    `resume_progress` counts (noise alone makes small gains); a run that has spent
-    `give_up_after` seconds escaping ends.
+    `resume_progress` counts (noise alone makes small gains), or of half the
+    distance the escapes started from, when nearer the goal; a run that has spent
+    `give_up_after` seconds with the escapes on ends (the final approach does not
+    count: it may be closing in slowly, and when it stalls the escapes come next).
     """
 
     _S = {name: i for i, name in enumerate((
@@ -184,7 +194,7 @@ class Pilot(LeafSystem):
         if d < x[S["best"]] - self._progress:
             x[S["best"]], x[S["best_time"]] = d, t
         best = x[S["best"]]
-        stalled = t - x[S["best_time"]] >= cfg.patience
+        stalled = _passed(t - x[S["best_time"]], cfg.patience)
         if stage == NOMINAL and t == 0.0 and cfg.plan_first:
             self._start_route(context, x, t)
         elif stage == ROUTE:
@@ -193,7 +203,7 @@ class Pilot(LeafSystem):
             if not self._waist_detour(context):
                 x[S["stage"]], x[S["best"]], x[S["best_time"]] = NOMINAL, np.inf, t
                 self.log(t, "unwound", "the waist points the arm at the goal's bearing")
-            elif t - x[S["route_time"]] >= 2.0 * cfg.patience:
+            elif _passed(t - x[S["route_time"]], 2.0 * cfg.patience):
                 self._escape(x, t, f"the waist did not come round in "
                              f"{2.0 * cfg.patience:.1f} s: noise and avoid-past on")
         elif (stage in (NOMINAL, FINAL) and stalled
@@ -216,22 +226,28 @@ class Pilot(LeafSystem):
             self._escape(x, t, f"no progress for {t - x[S['best_time']]:.1f} s at "
                          f"{best:.2f} m from the goal: noise and avoid-past on")
         elif (stage in (ESCAPING, FOLLOWING)
-              and best < x[S["escape_best"]] - self._resume):
+              and best < x[S["escape_best"]] - self._resume_by(x)):
             x[S["stage"]], x[S["best_time"]] = NOMINAL, t
             self.log(t, "escapes off", f"progress resumed: {best:.2f} m to the goal")
-        elif stage == ESCAPING and t - x[S["escape_start"]] >= cfg.follow_after:
+        elif stage == ESCAPING and _passed(t - x[S["escape_start"]], cfg.follow_after):
             x[S["stage"]] = FOLLOWING
             self.log(t, "follow boundary", f"still no progress after {cfg.follow_after:.1f}"
                      f" s of noise: goal pull x{cfg.follow_goal_scale:g}, circulation "
                      f"x{cfg.follow_circulation:g}")
-        elif stage not in (NOMINAL, ROUTE) and x[S["escaped"]] >= cfg.give_up_after:
+        elif (stage in (ESCAPING, FOLLOWING)
+              and _passed(x[S["escaped"]], cfg.give_up_after)):
             x[S["stage"]] = FAILED
             self.log(t, "gave up", f"escapes on for {x[S['escaped']]:.1f} s in all, the "
-                     f"last {t - x[S['escape_start']]:.1f} s without {self._resume:.2f} m "
-                     f"of progress; {best:.2f} m from the goal")
-        if x[S["stage"]] in (ESCAPING, FOLLOWING, FINAL):
+                     f"last {t - x[S['escape_start']]:.1f} s without "
+                     f"{self._resume_by(x):.2f} m of progress; {best:.2f} m from the goal")
+        if x[S["stage"]] in (ESCAPING, FOLLOWING):
             x[S["escaped"]] += self._check_period
         discrete_state.set_value(self._state, x)
+
+    def _resume_by(self, x) -> float:
+        """The progress that ends the escapes: `resume_progress`, or half the
+        distance the escapes started from when that is less (near the goal)."""
+        return min(self._resume, 0.5 * x[self._S["escape_best"]])
 
     def _waist_detour(self, context) -> float:
         q = self._position_port.Eval(context)
@@ -283,8 +299,8 @@ class Pilot(LeafSystem):
             x[S["stage"]], x[S["best"]], x[S["best_time"]] = NOMINAL, np.inf, t
             self.log(t, "route done", "the base is within the arm's reach of the goal"
                      if cost == 0.0 else "the base left the planned routes")
-        elif (t - x[S["route_time"]] >= cfg.patience
-              and t - x[S["best_time"]] >= cfg.patience):
+        elif (_passed(t - x[S["route_time"]], cfg.patience)
+              and _passed(t - x[S["best_time"]], cfg.patience)):
             self._escape(x, t, f"no progress along the route, nor of the end effector"
                          f" toward the goal, for {cfg.patience:.1f} s: noise and "
                          "avoid-past on")

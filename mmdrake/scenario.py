@@ -498,9 +498,13 @@ def point_in_obstacle(p, obstacle: Obstacle, margin: float = 0.0) -> bool:
 def validate(s: Scenario, source: str = "<scenario>") -> None:
     """Checks the values for sense; raises ScenarioError naming the field."""
     from mmdrake.damping import PiecewiseLinear
-    from mmdrake.move_robot import SPEED_LIMIT_MODES, STEERING_MODES
+    from mmdrake.move_robot import (
+        OBSTACLE_DAMPER_MARGIN,
+        SPEED_LIMIT_MODES,
+        STEERING_MODES,
+    )
     from mmdrake.robot import make_robot_plant
-    from mmdrake.schemas import RepulsionProfile
+    from mmdrake.schemas import AVOID_PAST_IGNORED, RepulsionProfile
 
     _all_floats_finite(s, "", source)
     _require(s.duration > 0, source, "duration", f"must be positive, got {s.duration}")
@@ -623,8 +627,15 @@ def validate(s: Scenario, source: str = "<scenario>") -> None:
              "controller.avoid_self.margin",
              f"must be in [0, influence = {c.avoid_self.influence}), got "
              f"{c.avoid_self.margin}")
-    _require(c.avoid_past.memory >= 1, source, "controller.avoid_past.memory",
-             f"must be at least 1, got {c.avoid_past.memory}")
+    _require(c.avoid_past.memory > AVOID_PAST_IGNORED, source,
+             "controller.avoid_past.memory",
+             f"must be more than {AVOID_PAST_IGNORED} (the most recent positions "
+             f"never repel), got {c.avoid_past.memory}")
+    if c.slide or c.velocity_damper > 0:
+        _require(a.influence > OBSTACLE_DAMPER_MARGIN, source,
+                 "controller.avoid_obstacles.influence",
+                 f"must be more than the velocity damper's {OBSTACLE_DAMPER_MARGIN} m "
+                 f"clearance when sliding or the damper is on, got {a.influence}")
     _require(c.speed_limits in SPEED_LIMIT_MODES, source, "controller.speed_limits",
              f"unknown mode '{c.speed_limits}'; use one of {', '.join(SPEED_LIMIT_MODES)}")
     for f in dataclasses.fields(DampingConfig):

@@ -606,6 +606,9 @@ class Noise(LeafSystem):
             steer_by_source={"noise": steer}))
 
 
+AVOID_PAST_IGNORED = 4  # avoid-past: the most recent stored positions never repel
+
+
 class AvoidPast(LeafSystem):
     """The avoid-past schema (paper 2.3, Balch and Arkin 1993): repulsion from where
     the base has recently been.
@@ -619,7 +622,8 @@ class AvoidPast(LeafSystem):
     """
 
     def __init__(self, robot: RobotModel, *, gain: float, radius: float,
-                 period: float = 0.5, memory: int = 40, ignore_recent: int = 4,
+                 period: float = 0.5, memory: int = 40,
+                 ignore_recent: int = AVOID_PAST_IGNORED,
                  steer_gain: float = 1.0):
         super().__init__()
         self._gain, self._radius = float(gain), float(radius)

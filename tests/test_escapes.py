@@ -395,22 +395,18 @@ class _StraightRoute:
         return np.array([x + 1.0, y])
 
 
-def _pilot_actions(goal_distance, duration=4.0):
-    """The pilot alone, its route planned first and never shortening, the end
-    effector's distance to the goal given as a function of time."""
-    from pydrake.multibody.plant import MultibodyPlant
+def _pilot_actions(goal_distance, duration=4.0, navigator=_StraightRoute, **config):
+    """The pilot alone (by default its route planned first and never shortening),
+    the end effector's distance to the goal given as a function of time."""
     from pydrake.systems.analysis import Simulator
 
     from mmdrake.pilot import Pilot
-    from mmdrake.robot import RobotModel, add_robot
+    from mmdrake.robot import make_robot_plant
     from mmdrake.scenario import PilotConfig
 
-    plant = MultibodyPlant(0.0)  # the pilot needs the joints only, no geometry
-    instance = add_robot(plant)
-    plant.Finalize()
-    robot = RobotModel(plant, instance)
-    pilot = Pilot(PilotConfig(plan_first=True), robot, [3.0, 0.0, 0.6],
-                  navigator=_StraightRoute)
+    _, robot = make_robot_plant()
+    config = {"plan_first": navigator is not None, **config}
+    pilot = Pilot(PilotConfig(**config), robot, [3.0, 0.0, 0.6], navigator=navigator)
     simulator = Simulator(pilot)
     context = simulator.get_mutable_context()
     pilot.GetInputPort("position").FixValue(context, np.zeros(robot.nq))
@@ -427,3 +423,22 @@ def test_a_route_is_not_abandoned_while_the_end_effector_still_closes_in():
     only carry it off (held-out scene spheres K = 3 seed 1092 was lost that way)."""
     assert _pilot_actions(lambda t: 1.0)[-1] == "escapes on"
     assert _pilot_actions(lambda t: 1.0 - 0.2 * t) == ["route"]
+
+
+def test_a_final_approach_closing_in_slowly_is_not_given_up():
+    """Only time with the escapes on counts toward giving up: a final approach that
+    keeps closing in, however slowly (here 8 mm/s from 0.2 m), runs on past the
+    15 s the escapes get."""
+    actions = _pilot_actions(lambda t: 0.2 if t < 1.5 else 0.2 - 0.008 * (t - 1.5),
+                             duration=22.0, navigator=None)
+    assert actions == ["final approach"]
+
+
+def test_the_escapes_end_on_progress_near_the_goal():
+    """Escapes switched on 0.2 m from the goal end once the distance halves: the
+    fixed 0.25 m of progress that ends them farther out cannot happen there."""
+    actions = _pilot_actions(lambda t: 0.2 if t < 5.0 else 0.08, duration=6.0,
+                             navigator=None)
+    assert actions == ["final approach", "escapes on", "escapes off"]
+    assert _pilot_actions(lambda t: 0.2, duration=6.0,
+                          navigator=None)[-1] == "escapes on"

@@ -46,6 +46,11 @@ CASES = {
                          " 1.0]}, position: [4.2, 0.8, 0.5]}\n", "goal",
                          "inside obstacle 'bin'"),
     "not_yaml": ("goal: [1, 2\n", "line", "not valid YAML"),
+    "threshold_inside_damper": (GOOD + "controller: {avoid_obstacles: {influence: 0.01,"
+                                " margin: 0.0}}\n", "controller.avoid_obstacles.influence",
+                                "more than the velocity damper's 0.01 m"),
+    "short_past": (GOOD + "controller: {avoid_past: {memory: 4}}\n",
+                   "controller.avoid_past.memory", "must be more than 4"),
 }
 
 
