@@ -422,9 +422,11 @@ def run_scene(task: SceneTask) -> dict:
     lower = scenes.time_lower_bound(data)
     reachable = scenes.reachable(data)
     route_lower = scenes.route_time_lower_bound(data) if reachable else None
+    steer_lower = scenes.steering_time_lower_bound(data)
     out = {"variant": task.variant, "family": task.family, "k": task.k,
            "seed": task.seed, "scene": data["name"], "reachable": reachable,
-           "lower_bound_s": lower, "route_lower_bound_s": route_lower}
+           "lower_bound_s": lower, "route_lower_bound_s": route_lower,
+           "steer_lower_bound_s": steer_lower}
     t0 = time.perf_counter()
     try:
         scenario = scenes.make_scene(task.seed, task.k, task.family, task.overrides)
@@ -433,7 +435,8 @@ def run_scene(task: SceneTask) -> dict:
         out.update(status="error", error=str(e).splitlines()[0], collided=False,
                    self_contact=False, min_self_clearance=None,
                    failure="error", detail=None, method=None, time_to_goal=None,
-                   ratio=None, route_ratio=None, min_clearance=None, closest=None,
+                   ratio=None, route_ratio=None, steer_ratio=None,
+                   min_clearance=None, closest=None,
                    final_error=None,
                    simulated_s=None, steps=0, path=[],
                    wall_time=time.perf_counter() - t0)
@@ -457,6 +460,8 @@ def run_scene(task: SceneTask) -> dict:
         min_self_clearance=self_clearance,
         time_to_goal=ttg, ratio=ttg / lower if ttg is not None and lower > 0 else None,
         route_ratio=(ttg / route_lower if ttg is not None and route_lower else None),
+        steer_ratio=(ttg / steer_lower if ttg is not None and steer_lower > 0
+                     else None),
         min_clearance=clearance, closest=r["min_clearance_between"],
         detail=r.get("failure"), method=r.get("method"),
         final_error=r["final_error"], simulated_s=r["simulated_time"], steps=r["steps"],
@@ -635,6 +640,7 @@ def summarize(outcomes: list[dict]) -> list[dict]:
             "median_time_ratio": statistics.median(ratios) if ratios else None,
             "median_route_ratio": (statistics.median(route_ratios) if route_ratios
                                    else None),
+            "median_steer_bound_ratio": _median(o.get("steer_ratio") for o in reached),
             "median_path_ratio": _median(o.get("path_ratio") for o in reached),
             "median_steer_saturated_s": _median(o.get("steer_saturated_s")
                                                 for o in reached),
@@ -876,6 +882,13 @@ def targets(report: dict) -> list[dict]:
             out.append({"target": f"for reference: median time to goal at K = 3 over "
                                   f"the route bound T_route{tag}",
                         "measured": f"{max(route):.2f}x", "met": None})
+        for k in (0, 3):
+            steer = [r["median_steer_bound_ratio"] for r in mine if r["k"] == k
+                     and r.get("median_steer_bound_ratio") is not None]
+            if steer:
+                out.append({"target": f"for reference: median time to goal at K = {k} "
+                                      f"over the steering bound T_steer{tag}",
+                            "measured": f"{max(steer):.2f}x", "met": None})
         reached = sum(r["reached"] for r in mine)
         total = sum(r["scenes"] for r in mine)
         out.append({"target": f"success suite: reach rate as high as possible, "
@@ -1000,7 +1013,11 @@ def markdown(report: dict, plots: dict | None = None) -> str:
                   "goal height, at the base's top speed 1.22 m/s), median over reached "
                   "runs; T/T_route: the same over a bound that counts the obstacles "
                   "(the base's shortest collision-free route to within the arm's "
-                  "reach, `scenes.route_time_lower_bound`). Path ratio: the base's "
+                  "reach, `scenes.route_time_lower_bound`); T/T_steer: over a bound "
+                  "that counts the wheels' start angle instead (the straight bound "
+                  "plus the time the 75 deg/s steering needs to bring the wheels onto "
+                  "the goal's line, less what the base gains on the way, "
+                  "`scenes.steering_time_lower_bound`). Path ratio: the base's "
                   "path length over the straight bound's distance; steering "
                   "saturated: the time the wheels turn at their 75 deg/s limit "
                   "(both medians over reached runs). Failures: unreachable (the "
@@ -1014,7 +1031,8 @@ def markdown(report: dict, plots: dict | None = None) -> str:
             ["variant", "family", "K", "scenes", "reached", "reach rate",
              "reach rate of reachable", "success (reached, no contact)", "collisions",
              "self-contacts", "stuck", "timeout", "unreachable", "errors",
-             "median T/T_lb", "median T/T_route", "median path ratio",
+             "median T/T_lb", "median T/T_route", "median T/T_steer",
+             "median path ratio",
              "median steering saturated (s)", "min clearance (m)",
              "min self-clearance (m)"],
             [[r["variant"], r["family"], r["k"], r["scenes"], r["reached"],
@@ -1024,6 +1042,7 @@ def markdown(report: dict, plots: dict | None = None) -> str:
               r["success"], r["collisions"], r["self_contacts"], r["stuck"],
               r["timeout"], r["unreachable"], r["errors"],
               _f(r["median_time_ratio"], ".2f"), _f(r.get("median_route_ratio"), ".2f"),
+              _f(r.get("median_steer_bound_ratio"), ".2f"),
               _f(r.get("median_path_ratio"), ".2f"),
               _f(r.get("median_steer_saturated_s"), ".1f"),
               _f(r["min_clearance"], ".3f"), _f(r["min_self_clearance"], ".3f")]

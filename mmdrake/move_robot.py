@@ -308,13 +308,22 @@ class MoveRobot(LeafSystem):
         v[self._v_arm] = rates[2:]
         return v
 
-    def _point_velocity(self, gid, p_GC, v) -> np.ndarray:
-        info = self._geometries[gid]
-        p_BC = info.X_BG.multiply(p_GC)
-        J = self._plant.CalcJacobianTranslationalVelocity(
-            self._context, JacobianWrtVariable.kV, self._frames[info.body], p_BC,
-            self._world, self._world)
-        return J @ v
+    def _point_velocities(self, points, v) -> np.ndarray:
+        """World velocities (k x 3) of robot points, each (geometry id, point in the
+        geometry's frame), with one Jacobian call per body."""
+        out = np.empty((len(points), 3))
+        groups: dict[int, tuple[list, list]] = {}
+        for n, (gid, p_GC) in enumerate(points):
+            info = self._geometries[gid]
+            rows, p_BC = groups.setdefault(info.body, ([], []))
+            rows.append(n)
+            p_BC.append(info.X_BG.multiply(p_GC))
+        for body, (rows, p_BC) in groups.items():
+            J = self._plant.CalcJacobianTranslationalVelocity(
+                self._context, JacobianWrtVariable.kV, self._frames[body],
+                np.array(p_BC).T, self._world, self._world)
+            out[rows] = (J @ v).reshape(-1, 3)
+        return out
 
     def damper_scale(self, q, rates, prox) -> float:
         """The largest k in [0, 1] with d_dot(k * rates) >= -rate * (d - margin) for
@@ -323,18 +332,21 @@ class MoveRobot(LeafSystem):
             return 1.0
         self._set_positions(q)
         v = self.generalized_velocities(q, rates)
+        n = len(prox.distance)
+        points = list(zip(prox.robot_id, prox.p_GC, strict=True))
+        for (a, b), (p_A, p_B) in zip(prox.self_ids, prox.self_points,
+                                          strict=True):
+            points += [(a, p_A), (b, p_B)]
+        velocity = self._point_velocities(points, v)
         k = 1.0
         for i, d in enumerate(prox.distance):
-            closing = -(prox.n_away[i] @ self._point_velocity(prox.robot_id[i],
-                                                               prox.p_GC[i], v))
+            closing = -(prox.n_away[i] @ velocity[i])
             if closing > 0:
                 allowed = max(0.0, self._damper_rate * (d - self._damper_margin))
                 k = min(k, allowed / closing)
         for i, d in enumerate(prox.self_distance):
-            a, b = prox.self_ids[i]
-            p_A, p_B = prox.self_points[i]
-            closing = -(prox.self_normal[i] @ (self._point_velocity(a, p_A, v)
-                                               - self._point_velocity(b, p_B, v)))
+            closing = -(prox.self_normal[i] @ (velocity[n + 2 * i]
+                                                - velocity[n + 2 * i + 1]))
             if closing > 0:
                 allowed = max(0.0, self._damper_rate * (d - self._self_damper_margin))
                 k = min(k, allowed / closing)

@@ -29,6 +29,7 @@ RATES = ("steer", "drive") + ARM_JOINTS
 
 # Published figures (paper 5.1): steering 75 deg/s, drive 4 ft/s.
 DRIVE_SPEED_LIMIT = 1.22          # m/s
+STEER_RATE_LIMIT = 1.309          # rad/s (the model's steering limit)
 BASE_RADIUS = 0.343               # m, 27 in across
 BASE_HEIGHT = 0.61                # m, 2 ft
 SHOULDER_HEIGHT = 0.864           # m above the floor: base top + 0.254 m

@@ -41,6 +41,7 @@ from mmdrake.robot import (
     BASE_RADIUS,
     DRIVE_SPEED_LIMIT,
     MIN_CONTACT_FREE_GOAL_HEIGHT,
+    STEER_RATE_LIMIT,
     horizontal_reach,
 )
 
@@ -241,6 +242,32 @@ def time_lower_bound(data: dict) -> float:
     goal = np.asarray(data["goal"], dtype=float)
     distance = float(np.linalg.norm(goal[:2] - start)) - horizontal_reach(goal[2])
     return max(distance, 0.0) / DRIVE_SPEED_LIMIT
+
+
+def steering_time_lower_bound(data: dict) -> float:
+    """A lower bound on the time to goal (s) that counts the wheels' start angle
+    (the synchro-drive drives along its wheels, either way, and steers at most
+    STEER_RATE_LIMIT); at least `time_lower_bound`, equal to it with the wheels
+    on the goal's line.
+
+    Why it bounds: e, the unit vector from the base's start p0 toward the goal g;
+    any base position p from which the arm reaches the goal has
+    e . (p - p0) >= |g - p0| - reach = D (triangle inequality). The base's rate of
+    progress along e is u cos(s - angle(e)) <= V cos(phi(t)), phi the angle
+    between the wheels' line and e, folded into [0, pi/2], and phi(t) >=
+    max(phi0 - w t, 0). So the progress by time T is at most
+    the integral of V cos(max(phi0 - w t, 0)) over [0, T], which must reach D.
+    """
+    start = np.array([data["start"]["base_x"], data["start"]["base_y"]])
+    goal = np.asarray(data["goal"], dtype=float)
+    need = DRIVE_SPEED_LIMIT * time_lower_bound(data)
+    bearing = math.atan2(goal[1] - start[1], goal[0] - start[0])
+    phi = abs((bearing - data["start"]["steer"] + math.pi / 2) % math.pi - math.pi / 2)
+    v, w = DRIVE_SPEED_LIMIT, STEER_RATE_LIMIT
+    turning = v * math.sin(phi) / w  # progress while the wheels come onto the line
+    if need >= turning:
+        return phi / w + (need - turning) / v
+    return (phi - math.asin(math.sin(phi) - need * w / v)) / w
 
 
 # The 8-connected grid's path is at most this much longer than the straight one.

@@ -493,16 +493,18 @@ class AvoidStaticObstacles(LeafSystem):
         if self._goal_distance_port is not None:
             d_goal = self._goal_distance_port.Eval(context)[0]
             relief *= min(1.0, d_goal / self._goal_relief) ** 2
+        R = np.zeros(2)  # _base_repulsion, summed on the way
         for k, distance in enumerate(prox.distance):
             gid = prox.robot_id[k]
             info = self._geoms.get(gid)
             if info is None:
                 continue
             magnitude = self._profile(distance)
+            n_away = prox.n_away[k]
+            R += magnitude * n_away[:2]
             magnitude *= relief if info.body != self._base_body else scale
             if magnitude == 0.0:
                 continue
-            n_away = prox.n_away[k]
             f = magnitude * n_away
             key = self._sources[prox.obstacle_id[k]]
             source.append(key)
@@ -521,7 +523,6 @@ class AvoidStaticObstacles(LeafSystem):
         gain = self._circulation_gain(context)[0] if self._sense is not None else 0.0
         if gain > 0.0:
             sense = context.get_discrete_state(self._sense).get_value()[0]
-            R = self._base_repulsion(prox)
             if sense != 0.0 and R.any():
                 # Scaled with the repulsion it turns (the pilot's final approach).
                 f = gain * scale * sense * np.array([-R[1], R[0], 0.0])

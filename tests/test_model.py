@@ -13,6 +13,7 @@ from mmdrake.robot import (
     L5,
     L6,
     SHOULDER_HEIGHT,
+    STEER_RATE_LIMIT,
     RobotModel,
     add_robot,
     make_robot_plant,
@@ -75,6 +76,7 @@ def test_every_joint_named_with_limits(model):
     for name, v in expected.items():
         assert vmax[robot.v_index[name]] == pytest.approx(v, rel=2e-3), name
     assert robot.rate_limits[1] == pytest.approx(1.22)  # 4 ft/s
+    assert robot.rate_limits[0] == STEER_RATE_LIMIT  # the steering bound's constant
     for name in ARM_JOINTS:
         i = robot.q_index[name]
         assert -np.pi - 1e-3 <= robot.q_lower[i] < 0 < robot.q_upper[i] <= np.pi + 1e-3

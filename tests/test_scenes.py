@@ -133,6 +133,51 @@ def test_time_lower_bound():
     assert math.isclose(scenes.time_lower_bound(d), (5.0 - 0.66) / 1.22)
 
 
+def _progress(steer0, bearing, rates, speeds, dt):
+    """Progress along the goal's bearing of a synchro-drive given its steering
+    rates and drive speeds per step (explicit Euler: exact for piecewise-constant
+    speed along a piecewise-linear wheel angle, to O(dt))."""
+    s = steer0 + np.concatenate(([0.0], np.cumsum(rates * dt)))[:-1]
+    return float(np.sum(speeds * np.cos(s - bearing) * dt))
+
+
+@pytest.mark.parametrize("phi,distance", [(0.0, 5.0), (math.pi / 2, 5.0),
+                                          (math.pi / 2 + 0.3, 3.0), (1.2, 0.8),
+                                          (1.5, 0.3)])
+def test_steering_lower_bound_is_met_by_the_fastest_turn_and_beaten_by_none(
+        phi, distance):
+    """T_steer: the wheels start `phi` off the goal's line. Turning onto it at the
+    75 deg/s limit while driving at top speed (forward or back, whichever the
+    wheels point nearer) makes exactly D of progress by T_steer; no random
+    steering and speed within the limits makes more. Wheels on the line: T_lb."""
+    from mmdrake.robot import DRIVE_SPEED_LIMIT as V
+    from mmdrake.robot import STEER_RATE_LIMIT as W
+
+    reach = scenes.horizontal_reach(0.864)
+    d = {"start": {"base_x": 0.0, "base_y": 0.0, "steer": 0.3 + phi},
+         "goal": [(distance + reach) * math.cos(0.3), (distance + reach) * math.sin(0.3),
+                  0.864]}
+    t_lb, t = scenes.time_lower_bound(d), scenes.steering_time_lower_bound(d)
+    assert t_lb == pytest.approx(distance / V)
+    folded = abs((phi + math.pi / 2) % math.pi - math.pi / 2)
+    if folded == 0.0:
+        assert t == pytest.approx(t_lb)
+    if distance > V / W:
+        assert t == pytest.approx(t_lb + (folded - math.sin(folded)) / W)
+    dt = 1e-4
+    n = int(t / dt)
+    sign = 1.0 if math.cos(phi) >= 0 else -1.0  # drive back when the wheels point away
+    turn = -math.copysign(W, math.sin(phi) * sign) * np.ones(n)
+    turn[np.arange(n) * dt * W >= folded] = 0.0
+    best = _progress(0.3 + phi, 0.3, turn, sign * V * np.ones(n), dt)
+    assert best == pytest.approx(distance, abs=3 * V * dt)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        rates = rng.uniform(-W, W, n // 100).repeat(100)
+        speeds = rng.uniform(-V, V, n // 100).repeat(100)
+        assert _progress(0.3 + phi, 0.3, rates, speeds, dt) < best + 1e-9
+
+
 def test_goals_below_the_contact_free_height_are_unreachable():
     from mmdrake.robot import MIN_CONTACT_FREE_GOAL_HEIGHT
 
@@ -160,4 +205,6 @@ def test_route_lower_bound_counts_the_obstacles_and_no_run_beats_it():
         result = run_scenario(scenes.make_scene(seed, 3, "floor"))
         if result.status == "reached":
             assert result.report["time_to_goal"] >= route
+            steer = scenes.steering_time_lower_bound(data)
+            assert result.report["time_to_goal"] >= steer >= scenes.time_lower_bound(data)
     assert blocked >= 2  # three obstacles near the path often block it
