@@ -121,6 +121,13 @@ class Navigator:
         cost = np.where(target, 0.0, np.inf)
         h = base_map.cell
         source = None if only_from is None else base_map.index(*only_from)
+        steps = []  # per step: the cells it goes from and to, and its cost there
+        for di, dj in _STEPS:
+            src = (slice(max(-di, 0), cost.shape[0] - max(di, 0)),
+                   slice(max(-dj, 0), cost.shape[1] - max(dj, 0)))
+            dst = (slice(max(di, 0), cost.shape[0] - max(-di, 0)),
+                   slice(max(dj, 0), cost.shape[1] - max(-dj, 0)))
+            steps.append((src, dst, (h * math.hypot(di, dj) * step_cost)[dst]))
         sweeps = 0
         while True:
             # Every step costs at least h, so after n sweeps every route of cost
@@ -128,19 +135,11 @@ class Navigator:
             sweeps += 1
             if source is not None and sweeps * h > cost[source]:
                 break
-            best = cost.copy()
-            for di, dj in _STEPS:
-                length = h * math.hypot(di, dj)
-                shifted = np.full_like(cost, np.inf)
-                src = (slice(max(-di, 0), cost.shape[0] - max(di, 0)),
-                       slice(max(-dj, 0), cost.shape[1] - max(dj, 0)))
-                dst = (slice(max(di, 0), cost.shape[0] - max(-di, 0)),
-                       slice(max(dj, 0), cost.shape[1] - max(-dj, 0)))
-                shifted[dst] = cost[src]
-                best = np.minimum(best, shifted + length * step_cost)
-            if np.array_equal(best, cost):
+            last = cost.copy()
+            for src, dst, length in steps:  # in place: a sweep carries costs further
+                np.minimum(cost[dst], cost[src] + length, out=cost[dst])
+            if np.array_equal(last, cost):
                 break
-            cost = best
         self.cost = cost
         self._comfort = float(comfort)
 
