@@ -83,3 +83,34 @@ def test_the_goal_region_leaves_out_the_waists_blind_sector():
     west = base_map.index(GOAL[0] - 0.4, GOAL[1])
     assert everywhere[east] and not sighted[east]
     assert everywhere[west] and sighted[west]
+
+
+def test_the_cost_to_go_is_dijkstras_on_the_same_grid():
+    """The wavefront relaxes in place until nothing changes; its costs are the
+    shortest penalised routes, the same floats as a textbook Dijkstra's on the
+    same 8-connected grid and step costs."""
+    import heapq
+
+    base_map = BaseMap([box(2.5, 2.5, 0.2, 2.4), box(1.2, 1.0, 0.6, 0.6)], 0.0, 5.0)
+    nav = Navigator(base_map, GOAL)
+    c = base_map.clearance
+    step_cost = 1.0 + 4.0 * np.clip((0.2 - c) / 0.2, 0.0, 1.0)
+    h, n = base_map.cell, c.shape[0]
+    cost = np.where(goal_region(base_map, GOAL, 0.1), 0.0, np.inf)
+    heap = [(0.0, i, j) for i, j in zip(*np.nonzero(cost == 0.0), strict=True)]
+    while heap:
+        d, i, j = heapq.heappop(heap)
+        if d > cost[i, j]:
+            continue
+        for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1),
+                       (-1, -1)):
+            a, b = i + di, j + dj
+            if 0 <= a < n and 0 <= b < n and c[a, b] > 0:
+                # A step into (a, b) from (i, j) costs its length times (a, b)'s
+                # penalty: the cost-to-go of (a, b) goes through (i, j).
+                new = d + h * math.hypot(di, dj) * step_cost[a, b]
+                if new < cost[a, b]:
+                    cost[a, b] = new
+                    heapq.heappush(heap, (new, a, b))
+    assert np.isfinite(nav.cost).sum() > 0.5 * n * n
+    np.testing.assert_array_equal(nav.cost, cost)
