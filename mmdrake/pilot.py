@@ -76,7 +76,11 @@ def fast_damping() -> dict[str, PiecewiseLinear]:
 
 
 def select_damping(s: sc.Scenario):
-    """(damping functions by rate or None to keep the scenario's, reason)."""
+    """(damping functions by rate or None to keep the scenario's, reason).
+
+    Damping equal to the schema's defaults counts as not given (the typed loader
+    does not keep which keys a file wrote); `pilot.choose_damping: false` keeps it.
+    """
     if s.controller.damping != sc.DampingConfig():
         return None, "scenario damping kept: given explicitly"
     return fast_damping(), ("fast constant damping: the drive at its top speed, "
