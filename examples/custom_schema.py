@@ -101,6 +101,9 @@ def along_the_wall() -> sc.Scenario:
         goal=[4.4, 4.7, 0.7],
         room=sc.Room(size=[5.0, 5.0]),
         duration=20.0)
+    # The schemas steer the base here: a timed motion planned by the pilot before
+    # the start would drive the base itself, whatever their pull on it.
+    s.controller.pilot.plan_first = False
     sc.validate(s, "examples/custom_schema.py")
     return s
 

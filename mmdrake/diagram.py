@@ -35,9 +35,10 @@ from mmdrake import scenario as sc
 from mmdrake.damping import ArtificialDamping, PiecewiseLinear
 from mmdrake.integrator import SynchroDriveIntegrator
 from mmdrake.monitor import RunMonitor
+from mmdrake.motion_plan import plan_base_motion
 from mmdrake.move_robot import MoveRobot
 from mmdrake.navigator import BaseMap, Navigator
-from mmdrake.pilot import Pilot, PilotEvent, select_damping
+from mmdrake.pilot import Pilot, PilotEvent, select_damping, timed_slack
 from mmdrake.robot import RATES, SELF_PAIRS, RobotModel, add_robot
 from mmdrake.schemas import (
     AvoidJointLimits,
@@ -254,7 +255,8 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
         _connect_by_name(builder, schema, {"position": position, "query": query})
         schemas.append(schema)
 
-    # The pilot (paper 6) picks the damping for the task and switches the escapes.
+    # The pilot (paper 6) picks the damping for the task, plans the base's motion
+    # and switches the escapes.
     pilot = None
     functions = damping_functions(cfg.damping)
     if pilot_on:
@@ -263,9 +265,18 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
             return Navigator(BaseMap(s.obstacles, 0.0, max(s.room.size)), s.goal,
                              comfort=cfg.pilot.route_clearance, waist_limit=waist)
 
+        def motion_plan():
+            p = cfg.pilot
+            waist = robot.q_upper[robot.q_index["waist"]] - cfg.joint_limits.margin
+            return plan_base_motion(
+                BaseMap(s.obstacles, 0.0, max(s.room.size), top=p.timed_height), s.goal,
+                (s.start.base_x, s.start.base_y, s.start.steer), margin=p.timed_margin,
+                slack=timed_slack(p, s.goal[2]), waist_limit=waist,
+                turn_rate=p.timed_turn_rate)
+
         pilot = builder.AddSystem(Pilot(
             cfg.pilot, robot, s.goal, progress=s.stop.stuck_progress,
-            navigator=navigator,
+            navigator=navigator, motion_plan=motion_plan,
             waist_margin=cfg.joint_limits.margin))
         pilot.set_name("pilot")
         builder.Connect(move_to_goal.GetOutputPort("goal_distance"),
@@ -311,7 +322,7 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
         self_damper_margin=cfg.avoid_self.margin,
         slide_range=a.influence if cfg.slide else 0.0, robot_geometries=robot_geometries,
         steer_feedforward=cfg.steer_feedforward if cfg.steering == "force" else 0.0,
-        period=s.control_period))
+        period=s.control_period, base_command=pilot is not None))
     move_robot.set_name("move_robot")
     builder.Connect(position, move_robot.GetInputPort("position"))
     builder.Connect(damping.GetOutputPort("damping"), move_robot.GetInputPort("damping"))
@@ -321,6 +332,9 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
     if cfg.velocity_damper > 0 or cfg.slide:
         builder.Connect(avoid.GetOutputPort("proximity"),
                         move_robot.GetInputPort("proximity"))
+    if pilot is not None:
+        builder.Connect(pilot.GetOutputPort("base_command"),
+                        move_robot.GetInputPort("base_command"))
     builder.Connect(move_robot.GetOutputPort("rates"), integrator.GetInputPort("rates"))
 
     # The run monitor logs every control step and decides when the run ends.

@@ -82,6 +82,13 @@ class MoveRobot(LeafSystem):
     `period`, held as discrete state). Proportional steering alone lags a turning
     force by rate * c / k, and a lagging synchro-drive drives off the line it should
     follow; the feed-forward starts the turn as the force turns.
+
+    Commanded base (beyond the paper; with `base_command`): input `base_command`
+    (3: steering rate, drive speed, on) replaces the steering rate and the drive
+    speed while its third entry is not 0 (the pilot driving a planned motion of
+    the base, paper section 6), before the speed limits and the damper; the arm's
+    rates come from the pseudo-torques as always. The damper's factor then scales
+    the steering rate too, so a slowed motion keeps to its path.
     """
 
     def __init__(self, robot: RobotModel, num_schemas: int, *,
@@ -91,7 +98,7 @@ class MoveRobot(LeafSystem):
                  self_damper_margin: float = 0.01,
                  slide_range: float = 0.0,
                  robot_geometries: dict | None = None, steer_feedforward: float = 0.0,
-                 period: float = 0.01):
+                 period: float = 0.01, base_command: bool = False):
         super().__init__()
         if (damper_rate > 0 or slide_range > 0) and robot_geometries is None:
             raise ValueError("the velocity damper and sliding need the robot's geometries")
@@ -135,6 +142,8 @@ class MoveRobot(LeafSystem):
                                           AbstractValue.Make(PseudoWrenches()))
             for i in range(num_schemas)]
         self._base_body = robot.base_body
+        self._command_port = (self.DeclareVectorInputPort("base_command", 3)
+                              if base_command else None)
         self._proximity_port = None
         if self._damper_rate > 0 or self._slide_range > 0:
             from mmdrake.schemas import Proximity
@@ -288,13 +297,23 @@ class MoveRobot(LeafSystem):
             last, had = context.get_discrete_state(self._line).get_value()
             if had:
                 rates[0] += self._feedforward * _fold(line - last) / self._period
+        commanded = False
+        if self._command_port is not None:
+            command = self._command_port.Eval(context)
+            if command[2]:
+                commanded = True
+                rates[0], rates[1] = command[0], command[1]
+                force = abs(command[1]) * c[1]
         top = self._limits[1]
         speeds = [min(force / c[1], top), min(abs(rates[1]), top)]
         rates = self.limit(rates)
         speeds.append(abs(rates[1]))
         if self._proximity_port is not None and self._damper_rate > 0:
             prox = self._proximity_port.Eval(context)
-            rates[1:] *= self.damper_scale(q, rates, prox)
+            k = self.damper_scale(q, rates, prox)
+            rates[1:] *= k
+            if commanded:
+                rates[0] *= k
         speeds.append(abs(rates[1]))
         value.set_value((rates, np.array(speeds)))
 

@@ -32,28 +32,31 @@ from mmdrake.robot import BASE_HEIGHT, BASE_RADIUS, horizontal_reach
 _STEPS = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))
 
 
-def footprint(shape, position) -> tuple | None:
+def footprint(shape, position, top: float = BASE_HEIGHT) -> tuple | None:
     """("circle", x, y, r) or ("box", x, y, (hx, hy)): what an obstacle occupies in
-    the plane at the base's heights (0 to BASE_HEIGHT), or None if it is above."""
+    the plane at heights 0 to `top` (the base's, by default), or None if it is
+    above."""
     x, y, z = position
     if isinstance(shape, sc.Sphere):
-        above = max(z - BASE_HEIGHT, 0.0)
+        above = max(z - top, 0.0)
         if above < shape.radius:
             return ("circle", x, y, math.sqrt(shape.radius ** 2 - above ** 2))
     elif isinstance(shape, sc.Cylinder):
-        if z - shape.length / 2 < BASE_HEIGHT:
+        if z - shape.length / 2 < top:
             return ("circle", x, y, shape.radius)
-    elif z - shape.size[2] / 2 < BASE_HEIGHT:
+    elif z - shape.size[2] / 2 < top:
         return ("box", x, y, (shape.size[0] / 2, shape.size[1] / 2))
     return None
 
 
 class BaseMap:
     """The base's clearance on a grid of `cell` (m) over [lo, hi]^2: for each cell
-    centre, its distance to the nearest footprint less BASE_RADIUS (m)."""
+    centre, its distance to the nearest footprint less BASE_RADIUS (m). With `top`
+    above the base's height, obstacles up to it count too (the arm, carried over
+    the base, meets them)."""
 
     def __init__(self, obstacles: Sequence[sc.Obstacle], lo: float, hi: float,
-                 cell: float = 0.05):
+                 cell: float = 0.05, top: float = BASE_HEIGHT):
         self.lo, self.cell = float(lo), float(cell)
         n = int(round((hi - lo) / cell))
         self.axis = self.lo + cell * (np.arange(n) + 0.5)
@@ -61,7 +64,7 @@ class BaseMap:
         self.X, self.Y = X, Y
         distance = np.full(X.shape, np.inf)
         for ob in obstacles:
-            fp = footprint(ob.shape, ob.position)
+            fp = footprint(ob.shape, ob.position, top)
             if fp is None:
                 continue
             kind, x, y, ext = fp

@@ -6,10 +6,10 @@ vehicle, reconfigure parameters or schemas as necessary, and terminate execution
 case of failure." Here:
 
 - `select_damping` picks the damping functions for a task before the run, when the
-  scenario does not give them: constant damping set so that the drive runs at its
-  top speed and the arm reaches out on the way (`fast_damping`), chosen on the
-  success suite over the paper's equal damping and the figure-2 functions, both of
-  which reach the goal later (see the README's measurements).
+  scenario does not give them: damping set so that the drive runs at its top
+  speed and the arm reaches out as the base nears the goal (`fast_damping`),
+  chosen on the success suite over the paper's equal damping and its figure-2
+  functions, both of which reach the goal later (see the README's measurements).
 - `Pilot`, a LeafSystem in the diagram, watches the end effector's progress toward
   the goal. When it stalls for `patience` seconds with the waist held at its limit
   and the goal's bearing past it, it has the waist turn the long way round
@@ -41,6 +41,19 @@ case of failure." Here:
   `give_up_after` seconds in all, ends the run as failed instead of letting it run
   to the time limit.
   Every decision is an event with its time, for the run report and the recording.
+- Before the start (`plan_first`, with `first_route: timed`), the pilot plans a
+  timed motion of the base to within the arm's reach of the goal
+  (`motion_plan.plan_base_motion`: the synchro-drive's speed and steering limits,
+  clear of every obstacle the base or the arm carried over it meets) and drives
+  the base along it (output `base_command`, which MoveRobot puts in place of the
+  base's share of the pseudo-forces), while the schemas move the arm: the goal's
+  pull reaches out, the repulsive fields keep the arm off obstacles and off the
+  base, and the velocity damper still bounds everything. The reactive layer
+  takes the base back at the end of the motion, or when the motion makes no
+  progress for `patience` (a stall the pilot then handles as above). A reactive
+  base goes where the fields balance, round each obstacle as it meets it; the
+  planned one takes the way a synchro-drive drives fastest (measured in the
+  README: median time to goal 1.78 -> 1.44 of its lower bound at K = 3).
 """
 
 from __future__ import annotations
@@ -54,8 +67,14 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from mmdrake import scenario as sc
 from mmdrake.damping import PiecewiseLinear
+from mmdrake.motion_plan import TimedMotion
 from mmdrake.navigator import Navigator
-from mmdrake.robot import RobotModel, arm_reach
+from mmdrake.robot import (
+    MIN_CONTACT_FREE_GOAL_HEIGHT,
+    RobotModel,
+    arm_reach,
+    horizontal_reach,
+)
 from mmdrake.schemas import waist_detour
 
 NOMINAL, ESCAPING, FOLLOWING, FAILED, FINAL, ROUTE, UNWIND = (
@@ -63,13 +82,20 @@ NOMINAL, ESCAPING, FOLLOWING, FAILED, FINAL, ROUTE, UNWIND = (
 
 
 def fast_damping() -> dict[str, PiecewiseLinear]:
-    """Constant damping for speed: steer 0.5, drive 0.4, arm joints 0.3.
+    """Damping for speed: steer 0.5, drive 0.4; arm joints 0.3 within 1.5 m of the
+    goal, rising to 0.6 at 2.5 m and beyond.
 
     With the unit goal pull the drive's pseudo-force gives 2.5 m/s, so the base
-    runs at its 1.22 m/s limit, and the arm joints move three times faster than
-    with unit damping, finishing their reach while the base travels.
+    runs at its 1.22 m/s limit, and near the goal the arm joints move three times
+    faster than with unit damping, finishing their reach while the base travels.
+    Far from it they move at half that (figure 2's shape, paper 4.4: arm damping
+    falls as the goal nears, so the arm preshapes as the base arrives), which
+    keeps an arm from reaching out across the obstacles a planned motion carries
+    the base past. Measured at K = 3 against a constant 0.3: median time to goal
+    1.53 against 1.59 of its lower bound (floor family), and one held-out scene
+    fewer lost (see the README).
     """
-    arm = PiecewiseLinear([], [0.3])
+    arm = PiecewiseLinear([1.5, 2.5], [0.3, 0.6])
     return {"steer": PiecewiseLinear([], [0.5]), "drive": PiecewiseLinear([], [0.4]),
             "waist": arm, "shoulder": arm, "elbow": arm, "wrist_tilt": arm,
             "wrist_twist": arm}
@@ -83,8 +109,29 @@ def select_damping(s: sc.Scenario):
     """
     if s.controller.damping != sc.DampingConfig():
         return None, "scenario damping kept: given explicitly"
-    return fast_damping(), ("fast constant damping: the drive at its top speed, "
-                            "the arm reaching out on the way")
+    return fast_damping(), ("fast damping: the drive at its top speed, the arm "
+                            "reaching out as the base nears the goal")
+
+
+_TRACK_STEER_GAIN = 5.0   # 1/s: the wheels onto the timed motion's wheel angle
+_TRACK_OFFSET_GAIN = 2.0  # 1/m: the base back onto the timed motion's line
+
+
+def _fold(angle: float) -> float:
+    """An angle between two lines, in [-pi/2, pi/2): a synchro-drive drives both ways."""
+    return (angle + math.pi / 2) % math.pi - math.pi / 2
+
+
+def timed_slack(config: sc.PilotConfig, goal_height: float) -> float:
+    """How far inside the arm's reach the timed motion ends (m): `timed_slack` for
+    goals 0.6 m high and up, rising linearly to `timed_low_slack` at the lowest
+    height the arm reaches clear of the base. Near it the arm reaches the goal only
+    steeply down, in few poses; a base stopped at the edge of the reach left it
+    pinned against an obstacle beside the goal in 3 of 94 held-out floor K = 3
+    scenes (see the README)."""
+    low = (0.6 - goal_height) / (0.6 - MIN_CONTACT_FREE_GOAL_HEIGHT)
+    return config.timed_slack + (config.timed_low_slack - config.timed_slack) * min(
+        max(low, 0.0), 1.0)
 
 
 def _passed(elapsed: float, span: float) -> bool:
@@ -135,10 +182,11 @@ class Pilot(LeafSystem):
     _S = {name: i for i, name in enumerate((
         "stage", "best", "best_time", "escape_best", "escape_start", "escaped",
         "route_best", "route_time", "routes", "wx", "wy", "unwinds", "px", "py",
-        "wt"))}
+        "wt", "timed", "ti"))}
 
     def __init__(self, config: sc.PilotConfig, robot: RobotModel, goal, *,
                  navigator: Callable[[], Navigator | None] | None = None,
+                 motion_plan: Callable[[], TimedMotion | None] | None = None,
                  waist_margin: float = 0.35, progress: float = 0.01,
                  check_period: float = 0.1, resume_progress: float = 0.25):
         super().__init__()
@@ -152,7 +200,10 @@ class Pilot(LeafSystem):
         self._resume = float(resume_progress)
         self._make_navigator = navigator
         self._navigator = None
+        self._make_motion = motion_plan
+        self._motion = None
         self._i_xy = [robot.q_index["base_x"], robot.q_index["base_y"]]
+        self._i_steer = robot.q_index["steer"]
         x0 = np.zeros(len(self._S))
         x0[[self._S["best"], self._S["escape_best"], self._S["route_best"]]] = np.inf
         self._state = self.DeclareDiscreteState(x0)
@@ -164,6 +215,9 @@ class Pilot(LeafSystem):
                                      {self.xd_ticket()})
         self.DeclareVectorOutputPort("waypoint", BasicVector(3), self._calc_waypoint,
                                      {self.xd_ticket(), self.time_ticket()})
+        self.DeclareVectorOutputPort("base_command", BasicVector(3),
+                                     self._calc_base_command,
+                                     {self.xd_ticket(), self._position_port.ticket()})
         self.DeclareVectorOutputPort("failed", BasicVector(1), self._calc_failed,
                                      {self.xd_ticket()})
         self.DeclareVectorOutputPort("route_heading", BasicVector(3),
@@ -185,6 +239,21 @@ class Pilot(LeafSystem):
             self._navigator = self._make_navigator()
             self._make_navigator = None
         return self._navigator
+
+    @property
+    def planned_motion(self) -> TimedMotion | None:
+        """The timed motion if it has been planned (for the recording), else None."""
+        return self._motion
+
+    def timed_motion(self) -> TimedMotion | None:
+        """The base's timed motion to the goal's reach, planned the first time it is
+        asked for (None without a planner or when there is no such motion)."""
+        if self._motion is None and self._make_motion is not None:
+            self._motion = self._make_motion()
+            self._make_motion = None
+            if self._motion is not None:
+                self._arc = self._motion.arc
+        return self._motion
 
     def _update(self, context, discrete_state):
         x = context.get_discrete_state(self._state).get_value().copy()
@@ -269,6 +338,15 @@ class Pilot(LeafSystem):
         S = self._S
         if x[S["routes"]] >= self._config.max_routes:
             return False
+        if t == 0.0 and self._config.first_route == "timed":
+            motion = self.timed_motion()
+            if motion is not None and self._arc[-1] >= max(self._config.route_min, 1e-9):
+                x[S["stage"]], x[S["routes"]], x[S["timed"]] = ROUTE, x[S["routes"]] + 1, 1
+                x[S["route_best"]], x[S["route_time"]], x[S["ti"]] = self._arc[-1], t, 0
+                self.log(t, "route", f"planned before the start: a timed motion of the "
+                         f"base, {motion.duration:.2f} s and {self._arc[-1]:.2f} m to the "
+                         "goal's reach, driven along while the schemas move the arm")
+                return True
         nav = self.navigator()
         if nav is None:
             return False
@@ -293,8 +371,11 @@ class Pilot(LeafSystem):
         """Moves the waypoint along; ends the route at the goal's reach, or escapes
         when the route itself makes no progress."""
         S, cfg = self._S, self._config
-        nav = self.navigator()
         bx, by = self._position_port.Eval(context)[self._i_xy]
+        if x[S["timed"]]:
+            self._follow_timed(x, t, bx, by)
+            return
+        nav = self.navigator()
         cost = nav.cost_at(bx, by)
         if cost < x[S["route_best"]] - cfg.route_progress:
             x[S["route_best"]], x[S["route_time"]] = cost, t
@@ -313,6 +394,71 @@ class Pilot(LeafSystem):
             x[S["wx"]], x[S["wy"]] = waypoint
             x[S["wt"]] = t
 
+    def _nearest(self, x, bx, by, steer=None) -> int:
+        """The timed motion's state nearest the base, searched over the 2 s after
+        the last one found; with `steer`, wheel angles count too (0.2 m per rad),
+        so the search moves on while the base turns its wheels in place."""
+        states = self._motion.states
+        i0 = int(x[self._S["ti"]])
+        window = states[i0:i0 + 40]
+        d = np.hypot(window[:, 0] - bx, window[:, 1] - by)
+        if steer is not None:
+            d = d + 0.2 * np.abs((window[:, 2] - steer + math.pi / 2) % math.pi
+                                 - math.pi / 2)
+        return i0 + int(np.argmin(d))
+
+    def _follow_timed(self, x, t, bx, by):
+        """Ends the timed motion once the base is within the arm's reach (less
+        `timed_slack`) or at its last state, and hands the base back to the schemas
+        when it makes no progress along it, nor the end effector toward the goal,
+        for `patience` (an arm held against an obstacle stops the damper)."""
+        S, cfg = self._S, self._config
+        i = self._nearest(x, bx, by)
+        x[S["ti"]] = i
+        remaining = self._arc[-1] - self._arc[i]
+        reach = horizontal_reach(self._goal[2]) - timed_slack(cfg, self._goal[2])
+        if (math.hypot(self._goal[0] - bx, self._goal[1] - by) <= reach
+                or i >= len(self._arc) - 1):
+            x[S["stage"]], x[S["timed"]], x[S["best"]], x[S["best_time"]] = (
+                NOMINAL, 0, np.inf, t)
+            self.log(t, "route done", "the timed motion brought the base within the "
+                     "arm's reach of the goal")
+            return
+        if remaining < x[S["route_best"]] - cfg.route_progress:
+            x[S["route_best"]], x[S["route_time"]] = remaining, t
+        if (_passed(t - x[S["route_time"]], cfg.patience)
+                and _passed(t - x[S["best_time"]], cfg.patience)):
+            x[S["stage"]], x[S["timed"]], x[S["best"]], x[S["best_time"]] = (
+                NOMINAL, 0, np.inf, t)
+            self.log(t, "route stalled", f"no progress along the timed motion, nor of "
+                     f"the end effector toward the goal, for {cfg.patience:.1f} s: the "
+                     f"schemas take the base back, {remaining:.2f} m short of its end")
+
+    def _calc_base_command(self, context, output):
+        """(steering rate, drive speed, 1) while the timed motion is driven, else
+        zeros: the motion's commands at its state nearest the base, with feedback
+        that turns the wheels onto the motion's wheel angle one state on (5 /s)
+        and, through it, the base back onto the motion's line (atan of 2 /m times
+        the offset); the drive slows by the cosine of the wheels' error."""
+        x = context.get_discrete_state(self._state).get_value()
+        S = self._S
+        if not (x[S["stage"]] == ROUTE and x[S["timed"]]):
+            output.SetFromVector([0.0, 0.0, 0.0])
+            return
+        q = self._position_port.Eval(context)
+        bx, by = q[self._i_xy]
+        steer = q[self._i_steer]
+        states, commands = self._motion.states, self._motion.commands
+        i = self._nearest(x, bx, by, steer)
+        j = min(i + 1, len(states) - 1)
+        u, r = commands[i]
+        heading = states[j, 2] if u >= 0 else states[j, 2] + math.pi
+        ex, ey = bx - states[i, 0], by - states[i, 1]
+        left = -math.sin(heading) * ex + math.cos(heading) * ey
+        error = _fold(states[j, 2] - math.atan(_TRACK_OFFSET_GAIN * left) - steer)
+        output.SetFromVector([r + _TRACK_STEER_GAIN * error,
+                              u * max(math.cos(error), 0.0), 1.0])
+
     def _stage(self, context) -> float:
         return context.get_discrete_state(self._state).get_value()[0]
 
@@ -320,11 +466,12 @@ class Pilot(LeafSystem):
         stage = self._stage(context)
         cfg = self._config
         escaping, following = stage == ESCAPING, stage == FOLLOWING
+        timed = context.get_discrete_state(self._state).get_value()[self._S["timed"]]
         output.SetFromVector([
             cfg.escape_noise if escaping else 0.0,
             cfg.escape_avoid_past if escaping or following else 0.0,
             cfg.follow_goal_scale if following else
-            cfg.route_goal_scale if stage == ROUTE else 1.0,
+            cfg.route_goal_scale if stage == ROUTE and not timed else 1.0,
             cfg.follow_circulation if following else 1.0,
             cfg.final_repulsion if stage == FINAL else 1.0,
             1.0 if stage == UNWIND else 0.0])
@@ -332,7 +479,8 @@ class Pilot(LeafSystem):
     def _calc_waypoint(self, context, output):
         x = context.get_discrete_state(self._state).get_value()
         S = self._S
-        gain = self._config.route_gain if x[S["stage"]] == ROUTE else 0.0
+        gain = (self._config.route_gain if x[S["stage"]] == ROUTE and not x[S["timed"]]
+                else 0.0)
         output.SetFromVector([*self._aim(x, context.get_time()), gain])
 
     def _aim(self, x, t: float) -> tuple[float, float]:

@@ -25,6 +25,7 @@ DEFAULT_FPS = 30.0
 GOAL_RGBA = Rgba(0.10, 0.70, 0.25, 0.85)
 TIP_PATH_RGBA = Rgba(0.85, 0.15, 0.15, 1.0)
 BASE_PATH_RGBA = Rgba(0.15, 0.30, 0.85, 1.0)
+PLAN_PATH_RGBA = Rgba(0.55, 0.25, 0.85, 1.0)  # the route lamp's purple
 # The pilot's lamp above the goal, one colour per state (hidden while nominal).
 PILOT_LAMPS = {"final": Rgba(0.10, 0.60, 0.95, 0.95),
                "route": Rgba(0.55, 0.25, 0.85, 0.95),
@@ -33,6 +34,7 @@ PILOT_LAMPS = {"final": Rgba(0.10, 0.60, 0.95, 0.95),
                "following": Rgba(0.95, 0.45, 0.05, 0.95),
                "gave_up": Rgba(0.85, 0.05, 0.05, 0.95)}
 PILOT_STATE = {"final approach": "final", "route": "route", "route done": None,
+               "route stalled": None,
                "unwind": "unwind", "unwound": None,
                "escapes on": "escaping", "follow boundary": "following",
                "escapes off": None, "gave up": "gave_up"}
@@ -107,7 +109,8 @@ class Recorder:
 
 
 def add_paths(meshcat: Meshcat, built, trajectory: dict) -> None:
-    """The end effector's path and the base's path (on the floor) as lines."""
+    """The end effector's path and the base's path (on the floor) as lines, and the
+    pilot's timed motion of the base when it planned one."""
     q = trajectory["q"]
     tip = trajectory["tip"]
     if len(q) < 2:
@@ -117,6 +120,11 @@ def add_paths(meshcat: Meshcat, built, trajectory: dict) -> None:
     base = np.column_stack([xy, np.full(len(xy), 0.01)])
     meshcat.SetLine("/paths/end_effector", np.ascontiguousarray(tip.T), 2.0, TIP_PATH_RGBA)
     meshcat.SetLine("/paths/base", np.ascontiguousarray(base.T), 2.0, BASE_PATH_RGBA)
+    motion = None if built.pilot is None else built.pilot.planned_motion
+    if motion is not None and len(motion.states) > 1:
+        plan = np.column_stack([motion.states[:, :2], np.full(len(motion.states), 0.005)])
+        meshcat.SetLine("/paths/planned_base", np.ascontiguousarray(plan.T), 2.0,
+                        PLAN_PATH_RGBA)
 
 
 def add_pilot_events(meshcat: Meshcat, built, events) -> None:

@@ -170,7 +170,18 @@ class JointLimitsConfig:
 @dataclasses.dataclass
 class PilotConfig:
     """The pilot (paper section 6, future work): watches progress, reconfigures the
-    schemas when it stops, and ends a hopeless run. See pilot.Pilot."""
+    schemas when it stops, and ends a hopeless run. See pilot.Pilot.
+
+    `plan_first`: plan a route before the start. Its kind is `first_route`:
+    "timed", a motion of the base planned with its speed and steering limits
+    (motion_plan.plan_base_motion: `timed_margin` of clearance from every obstacle
+    reaching below `timed_height`, to within the arm's reach less `timed_slack`,
+    or up to `timed_low_slack` for the lowest goals (pilot.timed_slack),
+    steering at most `timed_turn_rate` of the limit), which the pilot drives the
+    base along while the schemas move the arm; or "grid", the navigator's
+    waypoints for the move-to-waypoint schema (the kind the pilot plans later,
+    when progress stops).
+    """
 
     enabled: bool = True
     choose_damping: bool = True
@@ -179,7 +190,13 @@ class PilotConfig:
     final_repulsion: float = 0.1
     max_routes: int = 3
     max_unwinds: int = 2
-    plan_first: bool = False
+    plan_first: bool = True
+    first_route: str = "timed"
+    timed_margin: float = 0.05
+    timed_height: float = 1.2
+    timed_slack: float = 0.05
+    timed_low_slack: float = 0.15
+    timed_turn_rate: float = 1.0
     route_gain: float = 1.0
     route_goal_scale: float = 0.2
     route_lookahead: float = 1.0
@@ -246,11 +263,12 @@ class ControllerConfig:
     steering: str = "force"
     force_steer_gain: float = 2.0
     steer_feedforward: float = 1.0
-    velocity_damper: float = 3.0
+    velocity_damper: float = 6.0
     slide: bool = True
 
 
 METHODS = ("default", "paper")
+FIRST_ROUTES = ("timed", "grid")
 CIRCULATION_SENSES = ("route", "goal")
 
 
@@ -586,6 +604,11 @@ def validate(s: Scenario, source: str = "<scenario>") -> None:
              f"{', '.join(CIRCULATION_SENSES)}")
     _require(c.method in METHODS, source, "controller.method",
              f"unknown method '{c.method}'; use one of {', '.join(METHODS)}")
+    _require(c.pilot.first_route in FIRST_ROUTES, source, "controller.pilot.first_route",
+             f"unknown kind '{c.pilot.first_route}'; use one of {', '.join(FIRST_ROUTES)}")
+    _require(0 < c.pilot.timed_turn_rate <= 1, source, "controller.pilot.timed_turn_rate",
+             f"must be in (0, 1] (a fraction of the steering limit), got "
+             f"{c.pilot.timed_turn_rate}")
     _require(c.steering in STEERING_MODES, source, "controller.steering",
              f"unknown mode '{c.steering}'; use one of {', '.join(STEERING_MODES)}")
     for path, value, positive in (
@@ -606,6 +629,10 @@ def validate(s: Scenario, source: str = "<scenario>") -> None:
             ("pilot.patience", c.pilot.patience, True),
             ("pilot.final_range", c.pilot.final_range, False),
             ("pilot.final_repulsion", c.pilot.final_repulsion, False),
+            ("pilot.timed_margin", c.pilot.timed_margin, False),
+            ("pilot.timed_height", c.pilot.timed_height, True),
+            ("pilot.timed_slack", c.pilot.timed_slack, False),
+            ("pilot.timed_low_slack", c.pilot.timed_low_slack, False),
             ("pilot.route_gain", c.pilot.route_gain, False),
             ("pilot.route_goal_scale", c.pilot.route_goal_scale, False),
             ("pilot.route_lookahead", c.pilot.route_lookahead, True),

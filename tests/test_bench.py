@@ -198,8 +198,9 @@ def test_time_breakdown_adds_up_to_the_time_ratio(serial):
         terms = [o["breakdown"][key] for key, _ in bench.BREAKDOWN]
         assert min(terms) >= 0.0
         assert o["path_ratio"] + sum(terms) == pytest.approx(o["ratio"], rel=1e-3)
-    # With no obstacle, the base drives at top speed nearly all the way.
-    assert min(o["path_ratio"] / o["ratio"] for o in reached if o["k"] == 0) > 0.85
+    # With no obstacle, the base drives at top speed most of the way (the pilot's
+    # timed motion may first turn the wheels in place: up to 1.2 s without driving).
+    assert min(o["path_ratio"] / o["ratio"] for o in reached if o["k"] == 0) > 0.7
     row = bench.summarize(reached)[0]["breakdown"]
     assert row["path"] + sum(row[key] for key, _ in bench.BREAKDOWN) == pytest.approx(
         row["ratio"], rel=1e-3)

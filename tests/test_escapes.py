@@ -99,7 +99,7 @@ def test_the_defaults_get_out_of_the_named_traps(trap):
 # The pilot's other escapes neutered (no noise, avoid-past, boundary following or
 # circulation), to try one of its reconfigurations alone.
 NEUTERED = {"avoid_obstacles": {"circulation": 0.0},
-            "pilot": {"escape_noise": 0.0, "escape_avoid_past": 0.0,
+            "pilot": {"plan_first": False, "escape_noise": 0.0, "escape_avoid_past": 0.0,
                       "follow_goal_scale": 1.0, "follow_circulation": 1.0}}
 
 
@@ -164,7 +164,8 @@ BESIDE_BOX = {
         {"name": "box", "shape": {"__tag__": "Box", "size": [0.3679, 0.4631, 0.5248]},
          "position": [4.3659, 3.8921, 0.2624]},
         {"name": "drum", "shape": {"__tag__": "Cylinder", "radius": 0.1749,
-                                   "length": 0.4979}, "position": [4.5001, 4.4055, 0.249]}]}
+                                   "length": 0.4979}, "position": [4.5001, 4.4055, 0.249]}],
+    "controller": {"pilot": {"plan_first": False}}}  # the reactive base's stall
 
 
 def test_the_final_approach_keeps_the_base_by_a_goal_beside_a_box():
@@ -196,7 +197,8 @@ BLIND = {"start": {"base_x": 1.7714, "base_y": 3.9957, "steer": 0.6377,
              for n, r, p in (("s0", 0.1422, [1.3051, 3.2314, 1.2913]),
                              ("s1", 0.1189, [0.857, 2.4971, 0.9585]),
                              ("s2", 0.1548, [0.9093, 3.2762, 1.2095]))],
-         "controller": {"avoid_obstacles": {**PAPER_FIELD, "circulation_sense": "goal"}}}
+         "controller": {"avoid_obstacles": {**PAPER_FIELD, "circulation_sense": "goal"},
+                        "pilot": {"plan_first": False}}}
 
 
 def test_unwinding_brings_the_waist_round_the_long_way():
@@ -211,14 +213,23 @@ def test_unwinding_brings_the_waist_round_the_long_way():
 # A goal just beyond a tall crate (mixed-family suite scene s51, K = 1): the base
 # goes round the crate and the arm, reaching back over the top (shoulder < 0),
 # winds the waist into its limit, when the circulation goes the goal's way round
-# (with the default, the route's way round, it is reached without unwinding).
+# (with the default, the route's way round, it is reached without unwinding). The
+# base is reactive, as before the pilot's timed motion (damper 3, the arm's damping
+# 0.3 everywhere): with the arm reaching out later, as by default, the trap does
+# not close.
 BEHIND_OVER = {"start": {"base_x": 6.6546, "base_y": 2.8428, "steer": -1.54,
                          "waist": -0.6, "shoulder": 0.15, "elbow": 0.3,
                          "wrist_tilt": 0.3},
                "goal": [6.053, 5.442, 0.5084], "room": {"size": [8.0, 8.0]},
                "obstacles": [box("crate", [5.8505, 4.8795, 0.599],
                                  [0.4768, 0.431, 1.198])],
-               "controller": {"avoid_obstacles": {"circulation_sense": "goal"}}}
+               "controller": {"avoid_obstacles": {"circulation_sense": "goal"},
+                              "velocity_damper": 3.0, "pilot": {"plan_first": False},
+                              "damping": {"steer": {"values": [0.5]},
+                                          "drive": {"values": [0.4]},
+                                          **{j: {"values": [0.3]} for j in (
+                                              "waist", "shoulder", "elbow",
+                                              "wrist_tilt", "wrist_twist")}}}}
 
 
 def test_unwinding_counts_an_arm_reaching_back_over_the_top():
@@ -278,9 +289,10 @@ def test_the_pilot_reports_failure_for_an_unreachable_goal():
 
 def test_the_pilot_gives_up_on_a_goal_too_low_for_the_arm():
     """A goal just below the lowest height the arm reaches without touching the base,
-    in open floor: the base gets there, the arm stalls a few centimetres short.
-    The pilot plans no route (the base is at the goal's reach already: a route
-    shorter than `route_min` would end where it began) and gives up cleanly."""
+    in open floor: the base gets there (the timed motion planned before the start),
+    the arm stalls a few centimetres short. The pilot plans no route after the
+    stall (the base is at the goal's reach already: a route shorter than
+    `route_min` would end where it began) and gives up cleanly."""
     data = {"start": START, "goal": [2.6, 2.5, 0.43], "obstacles": [],
             "duration": 40.0}
     r = run_scenario(scenario_from_data(data, "too_low"))
@@ -288,7 +300,8 @@ def test_the_pilot_gives_up_on_a_goal_too_low_for_the_arm():
     assert "pilot gave up" in r.report["failure"]
     assert r.report["stopped_at"] < 30.0
     actions = [e["action"] for e in r.report["pilot_events"]]
-    assert "route" not in actions and actions[-1] == "gave up"
+    assert actions[:2] == ["damping", "route"] and actions.count("route") == 1
+    assert actions[-1] == "gave up"
     assert r.report["min_self_clearance"] > 0.0
 
 
@@ -300,11 +313,13 @@ def test_a_goal_just_above_the_lowest_height_is_reached_clear_of_the_base():
     gives up."""
     data = {"start": {"base_x": 4.6756, "base_y": 1.0942, "steer": -1.9623,
                       "waist": -0.6, "shoulder": 0.15, "elbow": 0.3, "wrist_tilt": 0.3},
-            "goal": [6.4564, 2.993, 0.4493], "room": {"size": [8.0, 8.0]}}
+            "goal": [6.4564, 2.993, 0.4493], "room": {"size": [8.0, 8.0]},
+            "controller": {"pilot": {"plan_first": False}}}
     r = run_scenario(scenario_from_data(data, "just_above"))
     assert r.status == "reached", r.report
     assert 0.0 < r.report["min_self_clearance"] < 0.01
-    wide = {**data, "controller": {"avoid_self": {"margin": 0.01}}}
+    wide = {**data, "controller": {"avoid_self": {"margin": 0.01},
+                                   "pilot": {"plan_first": False}}}
     r = run_scenario(scenario_from_data(wide, "just_above_wide"))
     assert r.status == "stuck" and "pilot gave up" in r.report["failure"]
     assert r.report["min_self_clearance"] > 0.0
@@ -371,7 +386,8 @@ def test_circulation_goes_round_the_way_the_route_goes():
     the short end below, sooner, and with no escapes."""
     runs = {}
     for sense in ("goal", "route"):
-        data = {**FENCE, "controller": {"avoid_obstacles": {"circulation_sense": sense}}}
+        data = {**FENCE, "controller": {"avoid_obstacles": {"circulation_sense": sense},
+                                        "pilot": {"plan_first": False}}}
         runs[sense] = r = run_scenario(scenario_from_data(data, sense))
         assert r.status == "reached", r.report
         assert r.report["min_clearance"] > 0.0

@@ -290,7 +290,8 @@ def test_pilot_events_show_in_the_recording(tmp_path):
     from mmdrake.scenario import scenario_from_data
     from tests.test_escapes import START, TRAPS
 
-    data = {"start": START, "duration": 40.0, **TRAPS["pocket"]}
+    data = {"start": START, "duration": 40.0, **TRAPS["pocket"],
+            "controller": {"pilot": {"plan_first": False}}}  # a route after a stall
     path = tmp_path / "pocket.html"
     result, _ = record(scenario_from_data(data, "pocket"), path)
     events = {e["action"]: e["time"] for e in result.report["pilot_events"]}
