@@ -53,7 +53,8 @@ case of failure." Here:
   progress for `patience` (a stall the pilot then handles as above). A reactive
   base goes where the fields balance, round each obstacle as it meets it; the
   planned one takes the way a synchro-drive drives fastest (measured in the
-  README: median time to goal 1.78 -> 1.44 of its lower bound at K = 3).
+  README: at K = 3 the median time to goal fell from 1.78-1.85 to 1.46-1.53 times
+  its lower bound).
 """
 
 from __future__ import annotations

@@ -447,3 +447,35 @@ def test_steering_feedforward_keeps_the_wheels_on_a_turning_force(robot):
     here); with the feed-forward the wheels keep within a step or two of it."""
     assert _wheel_lag(robot, 0.0) == pytest.approx(0.5 / 2.0, rel=0.05)
     assert abs(_wheel_lag(robot, 1.0)) < 0.5 * 0.01 * 3
+
+
+def test_a_commanded_base_replaces_the_base_rates_and_leaves_the_arm_to_the_schemas(robot):
+    """With `base_command` on, the steering rate and the drive speed are the
+    command's (then limited), whatever the base's pseudo-force; the arm's rates are
+    still tau / c. Off (third entry 0), the rates are those without the input."""
+    q = robot.default_positions()
+    wrenches = PseudoWrenches.concatenate([
+        _base_force(robot, 0.3, 0.8),
+        PseudoWrenches(body=[robot.tip_body], p_BP=robot.p_BTip.reshape(1, 3),
+                       force=[[0.2, -0.4, 0.3]], torque=np.zeros((1, 3)))])
+    plain = MoveRobot(robot, 1, steering="force")
+    commanded = MoveRobot(robot, 1, steering="force", base_command=True)
+    rates = {}
+    for name, move, command in (("plain", plain, None),
+                                ("off", commanded, [0.9, -0.7, 0.0]),
+                                ("on", commanded, [0.9, -0.7, 1.0]),
+                                ("fast", commanded, [5.0, 3.0, 1.0])):
+        ctx = move.CreateDefaultContext()
+        move.GetInputPort("position").FixValue(ctx, q)
+        move.GetInputPort("damping").FixValue(ctx, np.full(7, 2.0))
+        move.GetInputPort("wrenches_0").FixValue(ctx, wrenches)
+        if command is not None:
+            move.GetInputPort("base_command").FixValue(ctx, command)
+        rates[name] = move.GetOutputPort("rates").Eval(ctx)
+    assert np.array_equal(rates["off"], rates["plain"])
+    assert rates["on"][:2] == pytest.approx([0.9, -0.7])
+    assert rates["on"][2:] == pytest.approx(rates["plain"][2:])
+    limits = robot.rate_limits
+    assert rates["fast"][0] == pytest.approx(limits[0])  # steering clipped on its own
+    assert rates["fast"][1] == pytest.approx(limits[1])  # drive and arm scaled together
+    assert rates["fast"][2:] == pytest.approx(rates["plain"][2:] * limits[1] / 3.0)

@@ -313,3 +313,32 @@ def test_pilot_events_show_in_the_recording(tmp_path):
         browser.close()
     off = [False] * 6
     assert seen == {"before": off, "route": [False, True] + [False] * 4, "after": off}
+
+
+def test_the_timed_motion_is_drawn_in_the_recording():
+    """diagrams/pilot_timed.yaml: the pilot's planned motion of the base is a line
+    on the floor of the recording, beside the base's own path, through the planned
+    states; a reactive run (`plan_first: false`) has none."""
+    from mmdrake.diagram import build_diagram
+    from mmdrake.recording import add_paths
+    from mmdrake.run import simulate
+
+    class Lines:
+        def __init__(self):
+            self.lines = {}
+
+        def SetLine(self, path, vertices, *args):  # noqa: N802 (Meshcat's name)
+            self.lines[path] = np.asarray(vertices)
+
+    root = Path(__file__).resolve().parents[1]
+    drawn = {}
+    for name in ("pilot_timed", "pilot_pocket"):
+        built = build_diagram(load_scenario(root / "diagrams" / f"{name}.yaml"))
+        result = simulate(built)
+        drawn[name] = Lines()
+        add_paths(drawn[name], built, result.trajectory)
+    assert set(drawn["pilot_pocket"].lines) == {"/paths/end_effector", "/paths/base"}
+    plan = drawn["pilot_timed"].lines["/paths/planned_base"]
+    fresh = build_diagram(load_scenario(root / "diagrams" / "pilot_timed.yaml"))
+    assert np.array_equal(plan[:2].T, fresh.pilot.timed_motion().states[:, :2])
+    assert np.all(plan[2] < 0.01)  # on the floor

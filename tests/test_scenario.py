@@ -51,6 +51,14 @@ CASES = {
                                 "more than the velocity damper's 0.01 m"),
     "short_past": (GOOD + "controller: {avoid_past: {memory: 4}}\n",
                    "controller.avoid_past.memory", "must be more than 4"),
+    "first_route": (GOOD + "controller: {pilot: {first_route: lattice}}\n",
+                    "controller.pilot.first_route", "unknown kind 'lattice'"),
+    "turn_rate": (GOOD + "controller: {pilot: {timed_turn_rate: 1.5}}\n",
+                  "controller.pilot.timed_turn_rate", "must be in (0, 1]"),
+    "timed_margin": (GOOD + "controller: {pilot: {timed_margin: -0.1}}\n",
+                     "controller.pilot.timed_margin", "must be zero or more"),
+    "timed_height": (GOOD + "controller: {pilot: {timed_height: 0.0}}\n",
+                     "controller.pilot.timed_height", "must be positive"),
 }
 
 
