@@ -92,9 +92,10 @@ def fast_damping() -> dict[str, PiecewiseLinear]:
     Far from it they move at half that (figure 2's shape, paper 4.4: arm damping
     falls as the goal nears, so the arm preshapes as the base arrives), which
     keeps an arm from reaching out across the obstacles a planned motion carries
-    the base past. Measured at K = 3 against a constant 0.3: median time to goal
-    1.53 against 1.59 of its lower bound (floor family), and one held-out scene
-    fewer lost (see the README).
+    the base past. Measured at K = 3 against a constant 0.3, on 100 scenes:
+    median time to goal 1.53 against 1.59 of its lower bound (floor family; on the
+    first 50 alone the two are even) and one held-out scene fewer lost (see the
+    README).
     """
     arm = PiecewiseLinear([1.5, 2.5], [0.3, 0.6])
     return {"steer": PiecewiseLinear([], [0.5]), "drive": PiecewiseLinear([], [0.4]),
