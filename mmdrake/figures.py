@@ -45,6 +45,7 @@ DEFAULT_POSES = 6
 _N_CIRCLE = 32
 _TIP_COLOR = "#d62728"
 _BASE_PATH_COLOR = "#1f4fbf"
+_PLAN_COLOR = "#8c40d9"  # the pilot's timed motion: the recording's route purple
 _GOAL_COLOR = "#1a9e3f"
 
 
@@ -233,6 +234,10 @@ def _room_view(result, view: str, poses: int, title: str | None):
     if view == "top":
         ax.add_patch(Rectangle((0, 0), sx, sy, fill=False, edgecolor="0.25",
                                linewidth=1.5, zorder=1))
+        motion = None if built.pilot is None else built.pilot.planned_motion
+        if motion is not None and len(motion.states) > 1:
+            ax.plot(motion.states[:, 0], motion.states[:, 1], "-", color=_PLAN_COLOR,
+                    lw=3.0, alpha=0.45, zorder=3, label="planned base motion")
         ax.plot(xy_base[:, 0], xy_base[:, 1], "--", color=_BASE_PATH_COLOR, lw=1.4,
                 zorder=3, label="base path")
         ax.plot(tip[:, 0], tip[:, 1], "-", color=_TIP_COLOR, lw=1.4, zorder=3,

@@ -178,3 +178,17 @@ def test_time_plots_show_the_speed_the_force_asks_for(runs):
         assert np.all(drive <= asked + 1e-9)  # the stages only take speed away
     finally:
         plt.close(fig)
+
+
+def test_the_top_view_draws_the_pilots_timed_motion(runs):
+    """diagrams/pilot_timed.yaml: the top view has the planned base motion as a
+    line through the planned states, under the base's path; the paper's runs
+    (no pilot) have none."""
+    timed = simulate(build_diagram(load_scenario(ROOT / "diagrams" / "pilot_timed.yaml")))
+    fig = figures.top_view(timed)
+    (line,) = [ln for ln in fig.axes[0].get_lines()
+               if ln.get_label() == "planned base motion"]
+    states = timed.built.pilot.planned_motion.states
+    assert np.array_equal(np.column_stack(line.get_data()), states[:, :2])
+    paper = figures.top_view(runs["with"])
+    assert "planned base motion" not in [ln.get_label() for ln in paper.axes[0].get_lines()]
