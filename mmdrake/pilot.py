@@ -170,11 +170,14 @@ class Pilot(LeafSystem):
     position and 1, or zeros without a navigator or a route (built on the first
     evaluation: the avoid schema asks for it only when it chooses its circulation's
     sense).
+    Output `base_command` (3): steering rate, drive speed and 1 while the timed
+    motion is driven (MoveRobot's input of the same name), else zeros.
     State (`_S` names the entries): the stage; the best goal distance and its time;
     the best distance and the time when the escapes went on; the time spent
     escaping in all; the best route cost-to-go and its time; the routes started;
     the waypoint; the unwindings started; where the waypoint output was when the
-    waypoint last moved, and when. While escaping, only progress of
+    waypoint last moved, and when; whether the timed motion is being driven, and
+    its state last found nearest the base. While escaping, only progress of
     `resume_progress` counts (noise alone makes small gains), or of half the
     distance the escapes started from, when nearer the goal; a run that has spent
     `give_up_after` seconds with the escapes on ends (the final approach does not
@@ -204,6 +207,7 @@ class Pilot(LeafSystem):
         self._navigator = None
         self._make_motion = motion_plan
         self._motion = None
+        self._arc = None
         self._i_xy = [robot.q_index["base_x"], robot.q_index["base_y"]]
         self._i_steer = robot.q_index["steer"]
         x0 = np.zeros(len(self._S))
