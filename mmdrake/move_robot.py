@@ -16,16 +16,11 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from mmdrake.pseudo_wrench import PseudoWrenches
-from mmdrake.robot import RATES, RobotModel
+from mmdrake.robot import RATES, RobotModel, fold_line_angle
 
 SPEED_LIMIT_MODES = ("scale", "clip")
 OBSTACLE_DAMPER_MARGIN = 0.01  # m, the clearance the velocity damper keeps
 STEERING_MODES = ("paper", "force")
-
-
-def _fold(angle: float) -> float:
-    """An angle between two lines, in [-pi/2, pi/2): a synchro-drive drives both ways."""
-    return (angle + math.pi / 2) % math.pi - math.pi / 2
 
 
 class MoveRobot(LeafSystem):
@@ -245,7 +240,7 @@ class MoveRobot(LeafSystem):
         drive = fx * math.cos(s) + fy * math.sin(s)
         line = math.atan2(fy, fx) if fx or fy else None
         if self._steer_by_force:
-            error = 0.0 if line is None else _fold(line - s)
+            error = 0.0 if line is None else fold_line_angle(line - s)
             steer = tau[self._v_steer] + self._force_steer_gain * error
         else:
             steer = tau[self._v_steer] + wrenches.steer
@@ -296,7 +291,7 @@ class MoveRobot(LeafSystem):
         if self._line is not None and line is not None:
             last, had = context.get_discrete_state(self._line).get_value()
             if had:
-                rates[0] += self._feedforward * _fold(line - last) / self._period
+                rates[0] += self._feedforward * fold_line_angle(line - last) / self._period
         commanded = False
         if self._command_port is not None:
             command = self._command_port.Eval(context)

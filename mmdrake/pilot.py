@@ -74,6 +74,7 @@ from mmdrake.robot import (
     MIN_CONTACT_FREE_GOAL_HEIGHT,
     RobotModel,
     arm_reach,
+    fold_line_angle,
     horizontal_reach,
 )
 from mmdrake.schemas import waist_detour
@@ -117,11 +118,6 @@ def select_damping(s: sc.Scenario):
 
 _TRACK_STEER_GAIN = 5.0   # 1/s: the wheels onto the timed motion's wheel angle
 _TRACK_OFFSET_GAIN = 2.0  # 1/m: the base back onto the timed motion's line
-
-
-def _fold(angle: float) -> float:
-    """An angle between two lines, in [-pi/2, pi/2): a synchro-drive drives both ways."""
-    return (angle + math.pi / 2) % math.pi - math.pi / 2
 
 
 def timed_slack(config: sc.PilotConfig, goal_height: float) -> float:
@@ -409,8 +405,7 @@ class Pilot(LeafSystem):
         window = states[i0:i0 + 40]
         d = np.hypot(window[:, 0] - bx, window[:, 1] - by)
         if steer is not None:
-            d = d + 0.2 * np.abs((window[:, 2] - steer + math.pi / 2) % math.pi
-                                 - math.pi / 2)
+            d = d + 0.2 * np.abs(fold_line_angle(window[:, 2] - steer))
         return i0 + int(np.argmin(d))
 
     def _follow_timed(self, x, t, bx, by):
@@ -461,7 +456,7 @@ class Pilot(LeafSystem):
         heading = states[j, 2] if u >= 0 else states[j, 2] + math.pi
         ex, ey = bx - states[i, 0], by - states[i, 1]
         left = -math.sin(heading) * ex + math.cos(heading) * ey
-        error = _fold(states[j, 2] - math.atan(_TRACK_OFFSET_GAIN * left) - steer)
+        error = fold_line_angle(states[j, 2] - math.atan(_TRACK_OFFSET_GAIN * left) - steer)
         output.SetFromVector([r + _TRACK_STEER_GAIN * error,
                               u * max(math.cos(error), 0.0), 1.0])
 

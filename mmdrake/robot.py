@@ -57,6 +57,12 @@ def arm_reach(shoulder: float, elbow: float, wrist_tilt: float) -> float:
             + L6 * math.sin(shoulder + elbow + wrist_tilt))
 
 
+def fold_line_angle(angle):
+    """An angle between two lines, in [-pi/2, pi/2) (scalars or arrays): a
+    synchro-drive drives both ways along its wheels."""
+    return (angle + math.pi / 2) % math.pi - math.pi / 2
+
+
 def horizontal_reach(z: float) -> float:
     """How far from the base axis the gripper tip can reach at height z (m): the
     arm stretched from the shoulder, on the base axis (paper 5.1's 26 in)."""

@@ -42,6 +42,7 @@ from mmdrake.robot import (
     DRIVE_SPEED_LIMIT,
     MIN_CONTACT_FREE_GOAL_HEIGHT,
     STEER_RATE_LIMIT,
+    fold_line_angle,
     horizontal_reach,
 )
 
@@ -262,7 +263,7 @@ def steering_time_lower_bound(data: dict) -> float:
     goal = np.asarray(data["goal"], dtype=float)
     need = DRIVE_SPEED_LIMIT * time_lower_bound(data)
     bearing = math.atan2(goal[1] - start[1], goal[0] - start[0])
-    phi = abs((bearing - data["start"]["steer"] + math.pi / 2) % math.pi - math.pi / 2)
+    phi = abs(fold_line_angle(bearing - data["start"]["steer"]))
     v, w = DRIVE_SPEED_LIMIT, STEER_RATE_LIMIT
     turning = v * math.sin(phi) / w  # progress while the wheels come onto the line
     if need >= turning:
