@@ -3,7 +3,7 @@
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
-SCENARIO ?= diagrams/fig7_distance_damping.yaml
+SCENARIO ?= scenarios/fig7_distance_damping.yaml
 
 .PHONY: run test env lint
 

@@ -26,12 +26,12 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from mmdrake import scenario as sc
-from mmdrake.diagram import build_diagram
-from mmdrake.pseudo_wrench import PseudoWrenches
-from mmdrake.robot import BASE_RADIUS, RobotModel
-from mmdrake.run import simulate
-from mmdrake.schemas import wrap_angle
+from mmdrake.core.pseudo_wrench import PseudoWrenches
+from mmdrake.core.robot import BASE_RADIUS, RobotModel
+from mmdrake.core.schemas import wrap_angle
+from mmdrake.sim import config as sc
+from mmdrake.sim.builder import build_diagram
+from mmdrake.sim.session import simulate
 
 
 class AvoidWalls(LeafSystem):
@@ -125,9 +125,9 @@ def run(scenario: sc.Scenario, with_schema: bool, meshcat=None):
 
 
 def main(argv=None) -> int:
-    from mmdrake import figures
-    from mmdrake.recording import Recorder, make_meshcat, write_html
-    from mmdrake.run import summary_line
+    from mmdrake.outputs import figures
+    from mmdrake.outputs.recording import Recorder, make_meshcat, write_html
+    from mmdrake.sim.session import summary_line
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="out/examples", help="output folder")

@@ -1,9 +1,9 @@
 """The paper's four simulations (figures 4-7), built in Python with no scenario file.
 
-Each function returns the `Scenario` dataclass that `diagrams/figN_*.yaml` describes
+Each function returns the `Scenario` dataclass that `scenarios/figN_*.yaml` describes
 (tests/test_examples.py checks they stay equal), so a script can change any field
 before building: `build_diagram(scenario)` wires figure 1 of the paper,
-`simulate(built)` runs it, and `mmdrake.figures` / `mmdrake.recording` draw it.
+`simulate(built)` runs it, and `mmdrake.outputs.figures` and `.recording` draw it.
 
     python examples/paper_runs.py                   # all four, into out/examples/
     python examples/paper_runs.py fig5 fig7 --html  # two of them, with recordings
@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from mmdrake import scenario as sc
+from mmdrake.sim import config as sc
 
 ROOM = sc.Room(size=[5.0, 5.0])
 GOAL = [4.2, 0.8, 0.5]
@@ -97,11 +97,11 @@ RUNS = {"fig4": fig4_no_obstacles, "fig5": fig5_one_obstacle,
 
 def run(scenario: sc.Scenario, out: Path, *, html: bool = False):
     """Builds the diagram, simulates it, writes the figures (and the recording)."""
-    from mmdrake import figures
-    from mmdrake.diagram import build_diagram
-    from mmdrake.outputs import write_json
-    from mmdrake.recording import Recorder, make_meshcat, write_html
-    from mmdrake.run import simulate
+    from mmdrake.outputs import figures
+    from mmdrake.outputs.files import write_json
+    from mmdrake.outputs.recording import Recorder, make_meshcat, write_html
+    from mmdrake.sim.builder import build_diagram
+    from mmdrake.sim.session import simulate
 
     built = build_diagram(scenario, meshcat=make_meshcat() if html else None,
                           source=SOURCE)
@@ -120,7 +120,7 @@ def run(scenario: sc.Scenario, out: Path, *, html: bool = False):
 
 
 def main(argv=None) -> int:
-    from mmdrake.run import summary_line
+    from mmdrake.sim.session import summary_line
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", nargs="*", metavar="RUN",

@@ -4,15 +4,15 @@ from pathlib import Path
 
 import pytest
 
-from mmdrake.run import run_scenario
-from mmdrake.scenario import load_scenario
+from mmdrake.sim.config import load_scenario
+from mmdrake.sim.session import run_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = {
-    "fig4": ROOT / "diagrams" / "fig4_no_obstacles.yaml",
-    "fig5": ROOT / "diagrams" / "fig5_one_obstacle.yaml",
-    "fig6": ROOT / "diagrams" / "fig6_two_obstacles.yaml",
-    "fig7": ROOT / "diagrams" / "fig7_distance_damping.yaml",
+    "fig4": ROOT / "scenarios" / "fig4_no_obstacles.yaml",
+    "fig5": ROOT / "scenarios" / "fig5_one_obstacle.yaml",
+    "fig6": ROOT / "scenarios" / "fig6_two_obstacles.yaml",
+    "fig7": ROOT / "scenarios" / "fig7_distance_damping.yaml",
 }
 
 

@@ -7,8 +7,8 @@ import json
 
 import pytest
 
-from mmdrake import bench
-from mmdrake.cli import main
+from mmdrake.tools import bench
+from mmdrake.tools.cli import main
 
 SEEDS = range(3)
 KS = (0, 1)
@@ -207,7 +207,7 @@ def test_time_breakdown_adds_up_to_the_time_ratio(serial):
 
 
 def test_time_breakdown_terms_are_the_run_reports_stages():
-    from mmdrake.run import SPEED_STAGES
+    from mmdrake.sim.session import SPEED_STAGES
 
     assert tuple(key for key, _ in bench.BREAKDOWN) == SPEED_STAGES
 

@@ -12,11 +12,11 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
-from mmdrake import cli
+from mmdrake.tools import cli
 
 ROOT = Path(__file__).resolve().parents[1]
-FIG4 = ROOT / "diagrams" / "fig4_no_obstacles.yaml"
-FIG5 = ROOT / "diagrams" / "fig5_one_obstacle.yaml"
+FIG4 = ROOT / "scenarios" / "fig4_no_obstacles.yaml"
+FIG5 = ROOT / "scenarios" / "fig5_one_obstacle.yaml"
 ALL_OUTPUTS = {"report.json", "recording.html", "top_view.png", "front_view.png",
                "damping.png", "time_plots.png", "diagram.svg"}
 
@@ -24,7 +24,7 @@ ALL_OUTPUTS = {"report.json", "recording.html", "top_view.png", "front_view.png"
 def mmdrake(*args, cwd=None, timeout=120):
     """Runs the installed command line in a subprocess (no terminal attached)."""
     env = dict(os.environ, PYTHONWARNINGS="ignore")
-    return subprocess.run([sys.executable, "-m", "mmdrake.cli", *map(str, args)],
+    return subprocess.run([sys.executable, "-m", "mmdrake.tools.cli", *map(str, args)],
                           cwd=cwd, capture_output=True, text=True, timeout=timeout,
                           env=env, stdin=subprocess.DEVNULL)
 
@@ -73,12 +73,12 @@ def test_summary_names_status_clearance_and_files_and_nothing_else(default_run):
 
 
 def cli_has_dot() -> bool:
-    from mmdrake.figures import dot_available
+    from mmdrake.outputs.figures import dot_available
     return dot_available()
 
 
 def cli_sizes():
-    from mmdrake.figures import SIZES
+    from mmdrake.outputs.figures import SIZES
     return SIZES
 
 
@@ -115,7 +115,7 @@ def test_version(capsys):
 
 @pytest.mark.parametrize("args, code, message", [
     (["run", "no/such/file.yaml"], 2, "no/such/file.yaml: no such file"),
-    (["run", str(ROOT / "diagrams")], 2, "not a file"),
+    (["run", str(ROOT / "scenarios")], 2, "not a file"),
     (["run", str(FIG4), "--bogus"], 2, "unrecognized arguments: --bogus"),
     (["run", str(FIG4), "--goal", "1", "2", "9"], 2,
      "--goal 1 2 9: z = 9.0 m is out of reach"),
@@ -182,7 +182,7 @@ def test_failure_while_writing_leaves_nothing_half_written(tmp_path, monkeypatch
     assert set(before) == {"report.json", "top_view.png", "front_view.png",
                            "damping.png", "time_plots.png"}
 
-    from mmdrake import figures
+    from mmdrake.outputs import figures
     real = figures.make_figure
 
     def failing(name, result, poses=6):
@@ -200,12 +200,12 @@ def test_failure_while_writing_leaves_nothing_half_written(tmp_path, monkeypatch
 
 
 def test_interrupt_during_the_run_writes_nothing(tmp_path, monkeypatch, capsys):
-    import mmdrake.run
+    import mmdrake.sim.session
 
     def interrupted(built, progress=None, **kw):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(mmdrake.run, "simulate", interrupted)
+    monkeypatch.setattr(mmdrake.sim.session, "simulate", interrupted)
     assert _outputs_only(tmp_path) == 130
     assert "interrupted" in capsys.readouterr().err
     assert _files(tmp_path) == set()
@@ -272,4 +272,4 @@ def test_progress_bar_only_on_a_terminal():
 
 
 def test_subcommand_hook_is_kept():
-    assert cli._SUBCOMMAND_MODULES == ("mmdrake.symbolic", "mmdrake.bench")
+    assert cli._SUBCOMMAND_MODULES == ("mmdrake.tools.symbolic", "mmdrake.tools.bench")

@@ -8,14 +8,20 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
-from mmdrake.damping import PiecewiseLinear
-from mmdrake.diagram import build_diagram
-from mmdrake.integrator import SynchroDriveIntegrator
-from mmdrake.move_robot import MoveRobot
-from mmdrake.pseudo_wrench import PseudoWrenches
-from mmdrake.robot import BASE_RADIUS, RATES, arm_reach, horizontal_reach, make_robot_plant
-from mmdrake.scenario import scenario_from_data
-from mmdrake.schemas import waist_detour
+from mmdrake.core.damping import PiecewiseLinear
+from mmdrake.core.integrator import SynchroDriveIntegrator
+from mmdrake.core.move_robot import MoveRobot
+from mmdrake.core.pseudo_wrench import PseudoWrenches
+from mmdrake.core.robot import (
+    BASE_RADIUS,
+    RATES,
+    arm_reach,
+    horizontal_reach,
+    make_robot_plant,
+)
+from mmdrake.core.schemas import waist_detour
+from mmdrake.sim.builder import build_diagram
+from mmdrake.sim.config import scenario_from_data
 
 
 @pytest.fixture(scope="module")
@@ -338,7 +344,7 @@ def test_circulation_zero_is_off_with_the_pilot_on_until_it_follows_a_boundary()
 
 def test_the_shared_empty_bundle_cannot_be_changed_and_sums_to_nothing():
     """Schemas with nothing to say share one empty bundle; it must stay empty."""
-    from mmdrake.pseudo_wrench import NO_WRENCHES
+    from mmdrake.core.pseudo_wrench import NO_WRENCHES
 
     assert len(NO_WRENCHES) == 0 and NO_WRENCHES.steer == 0.0 and not NO_WRENCHES.halt
     for rows in (NO_WRENCHES.body, NO_WRENCHES.p_BP, NO_WRENCHES.force,

@@ -10,8 +10,8 @@ import copy
 import numpy as np
 import pytest
 
-from mmdrake.run import run_scenario
-from mmdrake.scenario import load_scenario, scenario_from_data
+from mmdrake.sim.config import load_scenario, scenario_from_data
+from mmdrake.sim.session import run_scenario
 from tests.conftest import PAPER, ROOT
 
 
@@ -45,7 +45,7 @@ TRAPS = {
                                                                  0.5)]},
 }
 
-# The threshold and gain of the paper's runs (diagrams/fig*.yaml). The traps were
+# The threshold and gain of the paper's runs (scenarios/fig*.yaml). The traps were
 # built for these fields; the defaults' gentler, wider field and the steering
 # feed-forward drive past some of them (off_path, the blind sector below).
 PAPER_FIELD = {"gain": 3.0, "influence": 0.3}
@@ -342,9 +342,9 @@ def test_method_paper_runs_exactly_as_published():
 
 
 def test_the_pilot_pocket_scenario_file():
-    """diagrams/pilot_pocket.yaml: the paper's method is stuck in the pocket; the
+    """scenarios/pilot_pocket.yaml: the paper's method is stuck in the pocket; the
     default's pilot plans a route out and reaches the goal, contact-free."""
-    s = load_scenario(ROOT / "diagrams" / "pilot_pocket.yaml")
+    s = load_scenario(ROOT / "scenarios" / "pilot_pocket.yaml")
     default = run_scenario(s)
     s.controller.method = "paper"
     paper = run_scenario(s)
@@ -367,7 +367,7 @@ def test_following_a_route_steers_without_reversals():
     command never flips from one half of its range to the other from one step to
     the next (an output that stepped with it did so 16 times in this run). The
     route's start, a change of plan, is left out."""
-    run = run_scenario(load_scenario(ROOT / "diagrams" / "pilot_pocket.yaml"))
+    run = run_scenario(load_scenario(ROOT / "scenarios" / "pilot_pocket.yaml"))
     events = {e["action"]: e["time"] for e in run.report["pilot_events"]}
     assert run.status == "reached" and {"route", "route done"} <= set(events)
     t = run.trajectory["t"]
@@ -416,9 +416,9 @@ def _pilot_actions(goal_distance, duration=4.0, navigator=_StraightRoute, **conf
     the end effector's distance to the goal given as a function of time."""
     from pydrake.systems.analysis import Simulator
 
-    from mmdrake.pilot import Pilot
-    from mmdrake.robot import make_robot_plant
-    from mmdrake.scenario import PilotConfig
+    from mmdrake.core.robot import make_robot_plant
+    from mmdrake.pilot.supervisor import Pilot
+    from mmdrake.sim.config import PilotConfig
 
     _, robot = make_robot_plant()
     config = {"plan_first": navigator is not None, **config}

@@ -11,10 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mmdrake.diagram import build_diagram
-from mmdrake.pseudo_wrench import PseudoWrenches
-from mmdrake.robot import BASE_RADIUS
-from mmdrake.scenario import load_scenario
+from mmdrake.core.pseudo_wrench import PseudoWrenches
+from mmdrake.core.robot import BASE_RADIUS
+from mmdrake.sim.builder import build_diagram
+from mmdrake.sim.config import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -54,7 +54,7 @@ def _differences(a, b, path=""):
 
 @pytest.mark.parametrize("key", ["fig4", "fig5", "fig6", "fig7"])
 def test_python_scenarios_equal_the_scenario_files(paper_examples, key):
-    (path,) = (ROOT / "diagrams").glob(f"{key}_*.yaml")
+    (path,) = (ROOT / "scenarios").glob(f"{key}_*.yaml")
     built_in_python = paper_examples.RUNS[key]()
     from_file = load_scenario(path)
     assert _differences(built_in_python, from_file) == [], \

@@ -10,18 +10,18 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from mmdrake import figures
-from mmdrake.diagram import build_diagram
-from mmdrake.recording import make_meshcat
-from mmdrake.robot import BASE_RADIUS
-from mmdrake.run import simulate
-from mmdrake.scenario import load_scenario
+from mmdrake.core.robot import BASE_RADIUS
+from mmdrake.outputs import figures
+from mmdrake.outputs.recording import make_meshcat
+from mmdrake.sim.builder import build_diagram
+from mmdrake.sim.config import load_scenario
+from mmdrake.sim.session import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _short(name: str, duration: float = 5.0, **changes):
-    s = load_scenario(ROOT / "diagrams" / f"{name}.yaml")
+    s = load_scenario(ROOT / "scenarios" / f"{name}.yaml")
     s.duration = duration
     for k, v in changes.items():
         setattr(s, k, v)
@@ -181,10 +181,10 @@ def test_time_plots_show_the_speed_the_force_asks_for(runs):
 
 
 def test_the_top_view_draws_the_pilots_timed_motion(runs):
-    """diagrams/pilot_timed.yaml: the top view has the planned base motion as a
+    """scenarios/pilot_timed.yaml: the top view has the planned base motion as a
     line through the planned states, under the base's path; the paper's runs
     (no pilot) have none."""
-    timed = simulate(build_diagram(load_scenario(ROOT / "diagrams" / "pilot_timed.yaml")))
+    timed = simulate(build_diagram(load_scenario(ROOT / "scenarios" / "pilot_timed.yaml")))
     fig = figures.top_view(timed)
     (line,) = [ln for ln in fig.axes[0].get_lines()
                if ln.get_label() == "planned base motion"]

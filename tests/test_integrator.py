@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from mmdrake.integrator import SynchroDriveIntegrator
-from mmdrake.robot import make_robot_plant
+from mmdrake.core.integrator import SynchroDriveIntegrator
+from mmdrake.core.robot import make_robot_plant
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ from pydrake.geometry import Cylinder, SceneGraph
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint
 
-from mmdrake.robot import (
+from mmdrake.core.robot import (
     ARM_JOINTS,
     JOINTS,
     L4,
@@ -116,9 +116,9 @@ def test_collision_geometry_for_every_limb_and_the_base():
 def test_low_goals_cannot_be_reached_without_touching_the_base():
     """MIN_CONTACT_FREE_GOAL_HEIGHT: below it every sampled arm pose that puts the
     tip there has the wrist or gripper in the base; just above it some pose is free."""
-    from mmdrake.diagram import build_diagram
-    from mmdrake.robot import MIN_CONTACT_FREE_GOAL_HEIGHT
-    from mmdrake.scenario import scenario_from_data
+    from mmdrake.core.robot import MIN_CONTACT_FREE_GOAL_HEIGHT
+    from mmdrake.sim.builder import build_diagram
+    from mmdrake.sim.config import scenario_from_data
 
     built = build_diagram(scenario_from_data({"start": {"base_x": 2.5, "base_y": 2.5}},
                                              "reach"))

@@ -8,17 +8,17 @@ import math
 import numpy as np
 import pytest
 
-from mmdrake import scenes
-from mmdrake.motion_plan import plan_base_motion
-from mmdrake.navigator import BaseMap
-from mmdrake.robot import (
+from mmdrake.core.robot import (
     BASE_HEIGHT,
     DRIVE_SPEED_LIMIT,
     STEER_RATE_LIMIT,
     horizontal_reach,
 )
-from mmdrake.run import run_scenario
-from mmdrake.scenario import Box, Obstacle, PilotConfig, load_scenario
+from mmdrake.pilot.motion_plan import plan_base_motion
+from mmdrake.pilot.navigator import BaseMap
+from mmdrake.sim.config import Box, Obstacle, PilotConfig, load_scenario
+from mmdrake.sim.session import run_scenario
+from mmdrake.tools import scenes
 from tests.test_escapes import ROOT
 
 SCENES = [(3, "floor", 12), (3, "spheres", 11), (5, "floor", 4), (1, "floor", 7)]
@@ -109,11 +109,11 @@ def test_a_wall_across_the_way_is_driven_round_and_a_walled_goal_has_no_motion()
 
 
 def test_the_pilot_drives_the_base_along_its_timed_motion():
-    """diagrams/pilot_timed.yaml: the base follows the planned motion within a few
+    """scenarios/pilot_timed.yaml: the base follows the planned motion within a few
     centimetres until the pilot hands it back, and the goal is reached sooner than
     with the reactive base (the same pocket, `plan_first: false`), contact-free."""
-    timed = run_scenario(load_scenario(ROOT / "diagrams" / "pilot_timed.yaml"))
-    reactive = run_scenario(load_scenario(ROOT / "diagrams" / "pilot_pocket.yaml"))
+    timed = run_scenario(load_scenario(ROOT / "scenarios" / "pilot_timed.yaml"))
+    reactive = run_scenario(load_scenario(ROOT / "scenarios" / "pilot_pocket.yaml"))
     assert timed.status == "reached" and reactive.status == "reached"
     events = timed.report["pilot_events"]
     assert events[1]["action"] == "route" and "timed motion" in events[1]["reason"]
@@ -137,9 +137,9 @@ def test_the_pilot_hands_a_stalled_timed_motion_back_to_the_schemas():
     handed back after the patience (1.5 s): the stall is the schemas' to handle."""
     from pydrake.systems.analysis import Simulator
 
-    from mmdrake.motion_plan import TimedMotion
-    from mmdrake.pilot import Pilot
-    from mmdrake.robot import make_robot_plant
+    from mmdrake.core.robot import make_robot_plant
+    from mmdrake.pilot.motion_plan import TimedMotion
+    from mmdrake.pilot.supervisor import Pilot
 
     _, robot = make_robot_plant()
     states = np.column_stack([np.linspace(0.0, 2.0, 41), np.zeros(41), np.zeros(41)])

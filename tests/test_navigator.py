@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from mmdrake import scenario as sc
-from mmdrake.navigator import BaseMap, Navigator, footprint, goal_region
-from mmdrake.robot import BASE_HEIGHT, BASE_RADIUS, horizontal_reach
+from mmdrake.core.robot import BASE_HEIGHT, BASE_RADIUS, horizontal_reach
+from mmdrake.pilot.navigator import BaseMap, Navigator, footprint, goal_region
+from mmdrake.sim import config as sc
 
 
 def box(x, y, sx, sy, height=1.0):

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from mmdrake.robot import REACH
-from mmdrake.run import run_scenario
-from mmdrake.scenario import load_scenario, scenario_from_data
+from mmdrake.core.robot import REACH
+from mmdrake.sim.config import load_scenario, scenario_from_data
+from mmdrake.sim.session import run_scenario
 from tests.conftest import PAPER
 
 ARM_PARTS = ("limb_upper_arm", "limb_forearm", "limb_gripper", "joint_elbow",
@@ -71,8 +71,8 @@ def test_the_run_report_splits_the_time_to_goal(paper_runs, key):
     """`drive_time_split_s`: the base's path at top speed plus the time lost at
     each MoveRobot stage is the time to goal, to a step; the paper's method has
     no damper, so it loses nothing there."""
-    from mmdrake.robot import DRIVE_SPEED_LIMIT
-    from mmdrake.run import SPEED_STAGES
+    from mmdrake.core.robot import DRIVE_SPEED_LIMIT
+    from mmdrake.sim.session import SPEED_STAGES
 
     report = paper_runs[key].report
     split = report["drive_time_split_s"]

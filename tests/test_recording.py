@@ -26,8 +26,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mmdrake.recording import DEFAULT_FPS, Recorder, make_meshcat, record
-from mmdrake.scenario import load_scenario
+from mmdrake.outputs.recording import DEFAULT_FPS, Recorder, make_meshcat, record
+from mmdrake.sim.config import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 CHROMIUM_FLAGS = [
@@ -193,7 +193,7 @@ def orange_pixels(img: np.ndarray) -> int:
 @pytest.fixture(scope="session")
 def recording(tmp_path_factory):
     """A short recorded run with an obstacle: (html path, run result)."""
-    s = load_scenario(ROOT / "diagrams" / "fig5_one_obstacle.yaml")
+    s = load_scenario(ROOT / "scenarios" / "fig5_one_obstacle.yaml")
     s.duration = 4.0
     path = tmp_path_factory.mktemp("recording") / "recording.html"
     result, _ = record(s, path)
@@ -211,9 +211,9 @@ def test_html_is_one_self_contained_file(recording):
 
 
 def test_recorder_needs_meshcat_and_positive_fps():
-    from mmdrake.diagram import build_diagram
+    from mmdrake.sim.builder import build_diagram
 
-    s = load_scenario(ROOT / "diagrams" / "fig4_no_obstacles.yaml")
+    s = load_scenario(ROOT / "scenarios" / "fig4_no_obstacles.yaml")
     with pytest.raises(ValueError, match="without a Meshcat"):
         Recorder(build_diagram(s))
     with pytest.raises(ValueError, match="positive"):
@@ -287,7 +287,7 @@ def test_html_plays_offline_in_chromium(recording, tmp_path):
 
 def test_pilot_events_show_in_the_recording(tmp_path):
     """The pilot's decisions (issue 7) light a lamp above the goal at their times."""
-    from mmdrake.scenario import scenario_from_data
+    from mmdrake.sim.config import scenario_from_data
     from tests.test_escapes import START, TRAPS
 
     data = {"start": START, "duration": 40.0, **TRAPS["pocket"],
@@ -316,12 +316,12 @@ def test_pilot_events_show_in_the_recording(tmp_path):
 
 
 def test_the_timed_motion_is_drawn_in_the_recording():
-    """diagrams/pilot_timed.yaml: the pilot's planned motion of the base is a line
+    """scenarios/pilot_timed.yaml: the pilot's planned motion of the base is a line
     on the floor of the recording, beside the base's own path, through the planned
     states; a reactive run (`plan_first: false`) has none."""
-    from mmdrake.diagram import build_diagram
-    from mmdrake.recording import add_paths
-    from mmdrake.run import simulate
+    from mmdrake.outputs.recording import add_paths
+    from mmdrake.sim.builder import build_diagram
+    from mmdrake.sim.session import simulate
 
     class Lines:
         def __init__(self):
@@ -333,12 +333,12 @@ def test_the_timed_motion_is_drawn_in_the_recording():
     root = Path(__file__).resolve().parents[1]
     drawn = {}
     for name in ("pilot_timed", "pilot_pocket"):
-        built = build_diagram(load_scenario(root / "diagrams" / f"{name}.yaml"))
+        built = build_diagram(load_scenario(root / "scenarios" / f"{name}.yaml"))
         result = simulate(built)
         drawn[name] = Lines()
         add_paths(drawn[name], built, result.trajectory)
     assert set(drawn["pilot_pocket"].lines) == {"/paths/end_effector", "/paths/base"}
     plan = drawn["pilot_timed"].lines["/paths/planned_base"]
-    fresh = build_diagram(load_scenario(root / "diagrams" / "pilot_timed.yaml"))
+    fresh = build_diagram(load_scenario(root / "scenarios" / "pilot_timed.yaml"))
     assert np.array_equal(plan[:2].T, fresh.pilot.timed_motion().states[:, :2])
     assert np.all(plan[2] < 0.01)  # on the floor

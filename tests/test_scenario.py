@@ -6,8 +6,8 @@ import textwrap
 
 import pytest
 
-from mmdrake.cli import main
-from mmdrake.scenario import AvoidObstaclesConfig, ScenarioError, load_scenario
+from mmdrake.sim.config import AvoidObstaclesConfig, ScenarioError, load_scenario
+from mmdrake.tools.cli import main
 
 GOOD = """\
 name: t
@@ -86,7 +86,7 @@ def test_missing_file(tmp_path, capsys):
 def test_no_traceback_from_the_installed_command(tmp_path):
     path = tmp_path / "typo.yaml"
     path.write_text(GOOD + "obstacels: []\n")
-    proc = subprocess.run([sys.executable, "-m", "mmdrake.cli", "run", str(path)],
+    proc = subprocess.run([sys.executable, "-m", "mmdrake.tools.cli", "run", str(path)],
                           capture_output=True, text=True, cwd=tmp_path)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr

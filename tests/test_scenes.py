@@ -6,17 +6,17 @@ import math
 import numpy as np
 import pytest
 
-from mmdrake import scenes
-from mmdrake.cli import main
-from mmdrake.diagram import build_diagram
-from mmdrake.robot import BASE_RADIUS
-from mmdrake.run import run_scenario
-from mmdrake.scenario import (
+from mmdrake.core.robot import BASE_RADIUS
+from mmdrake.sim.builder import build_diagram
+from mmdrake.sim.config import (
     AvoidObstaclesConfig,
     ScenarioError,
     load_scenario,
     point_in_obstacle,
 )
+from mmdrake.sim.session import run_scenario
+from mmdrake.tools import scenes
+from mmdrake.tools.cli import main
 
 SEEDS = range(60)
 
@@ -150,8 +150,8 @@ def test_steering_lower_bound_is_met_by_the_fastest_turn_and_beaten_by_none(
     75 deg/s limit while driving at top speed (forward or back, whichever the
     wheels point nearer) makes exactly D of progress by T_steer; no random
     steering and speed within the limits makes more. Wheels on the line: T_lb."""
-    from mmdrake.robot import DRIVE_SPEED_LIMIT as V
-    from mmdrake.robot import STEER_RATE_LIMIT as W
+    from mmdrake.core.robot import DRIVE_SPEED_LIMIT as V
+    from mmdrake.core.robot import STEER_RATE_LIMIT as W
 
     reach = scenes.horizontal_reach(0.864)
     d = {"start": {"base_x": 0.0, "base_y": 0.0, "steer": 0.3 + phi},
@@ -179,7 +179,7 @@ def test_steering_lower_bound_is_met_by_the_fastest_turn_and_beaten_by_none(
 
 
 def test_goals_below_the_contact_free_height_are_unreachable():
-    from mmdrake.robot import MIN_CONTACT_FREE_GOAL_HEIGHT
+    from mmdrake.core.robot import MIN_CONTACT_FREE_GOAL_HEIGHT
 
     lows = highs = 0
     for seed in range(60):

@@ -1,4 +1,4 @@
-"""mmdrake.symbolic: the paper's motion.m (section 3) on Drake's symbolic plant.
+"""mmdrake.tools.symbolic: the paper's motion.m (section 3) on Drake's symbolic plant.
 
 The expressions are derived once per module; every numeric check is against Drake's
 own numeric plant of the same model file.
@@ -16,9 +16,9 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from mmdrake import symbolic as sym
-from mmdrake.cli import main
-from mmdrake.robot import make_robot_plant, models_dir
+from mmdrake.core.robot import make_robot_plant, models_dir
+from mmdrake.tools import symbolic as sym
+from mmdrake.tools.cli import main
 
 # The paper's printed C (section 3), as Mathematica's Splice wrote it.
 PAPER_X = ("ee_world->x = x + L4*Cos(q3)*Sin(q4) +\nL5*Cos(q3)*Sin(q4 + q5) +\n"

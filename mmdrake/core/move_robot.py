@@ -15,8 +15,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from mmdrake.pseudo_wrench import PseudoWrenches
-from mmdrake.robot import RATES, RobotModel, fold_line_angle
+from mmdrake.core.pseudo_wrench import PseudoWrenches
+from mmdrake.core.robot import RATES, RobotModel, fold_line_angle
 
 SPEED_LIMIT_MODES = ("scale", "clip")
 OBSTACLE_DAMPER_MARGIN = 0.01  # m, the clearance the velocity damper keeps
@@ -141,7 +141,7 @@ class MoveRobot(LeafSystem):
                               if base_command else None)
         self._proximity_port = None
         if self._damper_rate > 0 or self._slide_range > 0:
-            from mmdrake.schemas import Proximity
+            from mmdrake.core.schemas import Proximity
             self._proximity_port = self.DeclareAbstractInputPort(
                 "proximity", AbstractValue.Make(Proximity()))
         self._torques = self.DeclareCacheEntry(

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from mmdrake.robot import RATES
+from mmdrake.core.robot import RATES
 
 
 class PiecewiseLinear:
@@ -47,7 +47,7 @@ def paper_damping() -> dict[str, PiecewiseLinear]:
 
     Far from the goal the base moves freely and the arm is stiff; from 1.2 m to
     0.3 m the base damping rises 5x, from 1.6 m to 0.4 m the arm's falls 20x, so
-    the arm preshapes as the base arrives (the values of diagrams/fig7). The
+    the arm preshapes as the base arrives (the values of scenarios/fig7). The
     numbers are this project's; the paper gives only the shape.
     """
     base = PiecewiseLinear([0.3, 1.2], [5.0, 1.0])

@@ -21,10 +21,10 @@ import textwrap
 import time
 from pathlib import Path
 
-from mmdrake.scenario import ScenarioError
+from mmdrake.sim.config import ScenarioError
 
 # Modules that add their own subcommand through `register_cli(subparsers)`.
-_SUBCOMMAND_MODULES = ("mmdrake.symbolic", "mmdrake.bench")
+_SUBCOMMAND_MODULES = ("mmdrake.tools.symbolic", "mmdrake.tools.bench")
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -114,7 +114,7 @@ def _apply_overrides(scenario, args, source: str):
 
     A value that the scenario check rejects is reported against its option.
     """
-    from mmdrake.scenario import validate
+    from mmdrake.sim.config import validate
 
     given = {}
     if args.goal is not None:
@@ -160,7 +160,7 @@ def _check_writable(path: Path, option: str) -> None:
 
 def _output_paths(args, name: str) -> dict[str, Path]:
     """Where each output goes: {kind: path}; kinds switched off are left out."""
-    from mmdrake.figures import FIGURES
+    from mmdrake.outputs.figures import FIGURES
 
     out = Path(args.out) if args.out else Path("out") / name
     if out.exists() and not out.is_dir():
@@ -196,8 +196,8 @@ def _write_outputs(paths: dict[str, Path], result, html: str | None, args,
     Any failure removes every temporary file: either the whole set is replaced
     or none of it is.
     """
-    from mmdrake import figures
-    from mmdrake.outputs import atomic_path
+    from mmdrake.outputs import figures
+    from mmdrake.outputs.files import atomic_path
 
     written: dict[str, Path] = {}
     with contextlib.ExitStack() as stack:
@@ -232,7 +232,7 @@ def _write_outputs(paths: dict[str, Path], result, html: str | None, args,
 
 
 def _run(args) -> int:
-    from mmdrake.scenario import load_scenario
+    from mmdrake.sim.config import load_scenario
 
     if args.fps is not None and not (math.isfinite(args.fps) and args.fps > 0):
         raise UsageError(f"--fps {args.fps:g}: must be a positive number")
@@ -246,14 +246,14 @@ def _run(args) -> int:
     scenario = _apply_overrides(scenario, args, source)
     paths = _output_paths(args, scenario.name)
 
-    from mmdrake.diagram import build_diagram
-    from mmdrake.run import simulate, summary_line
+    from mmdrake.sim.builder import build_diagram
+    from mmdrake.sim.session import simulate, summary_line
 
     progress = Progress(scenario.name, enabled=False if args.quiet else None)
     recorder = None
     meshcat = None
     if "html" in paths:
-        from mmdrake.recording import DEFAULT_FPS, Recorder, make_meshcat
+        from mmdrake.outputs.recording import DEFAULT_FPS, Recorder, make_meshcat
         meshcat = make_meshcat()
     built = build_diagram(scenario, meshcat=meshcat, source=source)
     if meshcat is not None:
@@ -309,19 +309,19 @@ def add_run_parser(sub) -> argparse.ArgumentParser:
     run = sub.add_parser(
         "run", help="run a scenario file; write its report, recording and figures",
         description=_wrap(
-            "Simulate one scenario file (see diagrams/) until the end effector reaches "
+            "Simulate one scenario file (see scenarios/) until the end effector reaches "
             "the goal, the robot is stuck, or the duration ends; then write its "
             "report, an HTML recording, the paper-style figures and the system "
             "diagram. A progress bar is shown on an interactive terminal; at the end "
             "a short summary names the status, the time to goal, the minimum "
             "clearance and where the files are."),
         epilog=_OUTPUTS + "\n\nexamples:\n"
-               "  mmdrake run diagrams/fig7_distance_damping.yaml\n"
-               "  mmdrake run diagrams/fig5_one_obstacle.yaml --out /tmp/fig5 --no-html\n"
-               "  mmdrake run diagrams/fig4_no_obstacles.yaml --goal 3.5 1.0 0.6 "
+               "  mmdrake run scenarios/fig7_distance_damping.yaml\n"
+               "  mmdrake run scenarios/fig5_one_obstacle.yaml --out /tmp/fig5 --no-html\n"
+               "  mmdrake run scenarios/fig4_no_obstacles.yaml --goal 3.5 1.0 0.6 "
                "--duration 12",
         formatter_class=_Formatter)
-    run.add_argument("scenario", help="a scenario YAML file (see diagrams/)")
+    run.add_argument("scenario", help="a scenario YAML file (see scenarios/)")
     where = run.add_argument_group("where outputs go")
     where.add_argument("-o", "--out", metavar="DIR",
                        help="output folder (default out/<scenario name>)")
@@ -366,9 +366,9 @@ def build_parser() -> argparse.ArgumentParser:
             "Reactive control for mobile manipulation (Cameron, MacKenzie, Ward, Arkin "
             "and Book, 1993) in Drake: motor schemas, pseudo-wrenches, Jacobians and "
             "artificial damping drive a synchro-drive base with a 5-DOF arm. "
-            "Scenarios are YAML files (see diagrams/)."),
+            "Scenarios are YAML files (see scenarios/)."),
         epilog="Run 'mmdrake COMMAND --help' for a command's options.\n"
-               "example: mmdrake run diagrams/fig7_distance_damping.yaml",
+               "example: mmdrake run scenarios/fig7_distance_damping.yaml",
         formatter_class=_Formatter)
     parser.add_argument("--version", action="version", version=f"mmdrake {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True,

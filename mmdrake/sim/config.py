@@ -20,7 +20,7 @@ from pathlib import Path
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
-from mmdrake.robot import BASE_RADIUS, JOINTS, REACH, SHOULDER_HEIGHT
+from mmdrake.core.robot import BASE_RADIUS, JOINTS, REACH, SHOULDER_HEIGHT
 
 
 class ScenarioError(Exception):
@@ -515,14 +515,14 @@ def point_in_obstacle(p, obstacle: Obstacle, margin: float = 0.0) -> bool:
 
 def validate(s: Scenario, source: str = "<scenario>") -> None:
     """Checks the values for sense; raises ScenarioError naming the field."""
-    from mmdrake.damping import PiecewiseLinear
-    from mmdrake.move_robot import (
+    from mmdrake.core.damping import PiecewiseLinear
+    from mmdrake.core.move_robot import (
         OBSTACLE_DAMPER_MARGIN,
         SPEED_LIMIT_MODES,
         STEERING_MODES,
     )
-    from mmdrake.robot import make_robot_plant
-    from mmdrake.schemas import AVOID_PAST_IGNORED, RepulsionProfile
+    from mmdrake.core.robot import make_robot_plant
+    from mmdrake.core.schemas import AVOID_PAST_IGNORED, RepulsionProfile
 
     _all_floats_finite(s, "", source)
     _require(s.duration > 0, source, "duration", f"must be positive, got {s.duration}")

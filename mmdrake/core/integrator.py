@@ -14,7 +14,7 @@ import math
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from mmdrake.robot import RATES, RobotModel
+from mmdrake.core.robot import RATES, RobotModel
 
 
 class SynchroDriveIntegrator(LeafSystem):

@@ -66,18 +66,18 @@ from collections.abc import Callable
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from mmdrake import scenario as sc
-from mmdrake.damping import PiecewiseLinear
-from mmdrake.motion_plan import TimedMotion
-from mmdrake.navigator import Navigator
-from mmdrake.robot import (
+from mmdrake.core.damping import PiecewiseLinear
+from mmdrake.core.robot import (
     MIN_CONTACT_FREE_GOAL_HEIGHT,
     RobotModel,
     arm_reach,
     fold_line_angle,
     horizontal_reach,
 )
-from mmdrake.schemas import waist_detour
+from mmdrake.core.schemas import waist_detour
+from mmdrake.pilot.motion_plan import TimedMotion
+from mmdrake.pilot.navigator import Navigator
+from mmdrake.sim import config as sc
 
 NOMINAL, ESCAPING, FOLLOWING, FAILED, FINAL, ROUTE, UNWIND = (
     0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)

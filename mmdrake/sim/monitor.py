@@ -14,8 +14,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
 from pydrake.systems.framework import LeafSystem
 
-from mmdrake.robot import RATES, RobotModel
-from mmdrake.schemas import Proximity
+from mmdrake.core.robot import RATES, RobotModel
+from mmdrake.core.schemas import Proximity
 
 REPORT_RADIUS = 2.0  # m: clearances beyond this are logged as this bound
 COARSE_PERIOD = 0.1  # s: how often clearance beyond the influence threshold is sampled

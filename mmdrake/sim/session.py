@@ -12,9 +12,9 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
-from mmdrake import scenario as sc
-from mmdrake.diagram import MobileManipulatorDiagram, build_diagram
-from mmdrake.robot import DRIVE_SPEED_LIMIT, RATES
+from mmdrake.core.robot import DRIVE_SPEED_LIMIT, RATES
+from mmdrake.sim import config as sc
+from mmdrake.sim.builder import MobileManipulatorDiagram, build_diagram
 
 # MoveRobot's `drive_speeds` stages, in order: what each drop between them is.
 SPEED_STAGES = ("force", "wheels", "limits", "damper")

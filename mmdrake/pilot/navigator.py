@@ -26,8 +26,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from mmdrake import scenario as sc
-from mmdrake.robot import BASE_HEIGHT, BASE_RADIUS, horizontal_reach
+from mmdrake.core.robot import BASE_HEIGHT, BASE_RADIUS, horizontal_reach
+from mmdrake.sim import config as sc
 
 _STEPS = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))
 

@@ -26,8 +26,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from mmdrake.pseudo_wrench import NO_WRENCHES, PseudoWrenches
-from mmdrake.robot import ARM_JOINTS, RobotModel, arm_reach, horizontal_reach
+from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches
+from mmdrake.core.robot import ARM_JOINTS, RobotModel, arm_reach, horizontal_reach
 
 
 def wrap_angle(a: float) -> float:

@@ -6,8 +6,8 @@
   the step cannot avoid (one pose update and signed-distance query with the same
   `max_distance`, one SetPositions, the tip pose and the same Jacobian calls).
 - `sim_speed`: real-time factor of each paper scenario, without and with the HTML
-  recording (`mmdrake.recording`).
-- `run_suite`: seeded random scenes (`mmdrake.scenes`) x obstacle counts K x scene
+  recording (`mmdrake.outputs.recording`).
+- `run_suite`: seeded random scenes (`mmdrake.tools.scenes`) x obstacle counts K x scene
   families x controller variants (dicts of scenario overrides), serially, on every
   local core, or on a Dask cluster; the outcomes are the same scene for scene.
 - `bench` runs all three and `write_report` writes REPORT.md, report.json and plots.
@@ -36,13 +36,13 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from mmdrake import scenes
-from mmdrake.outputs import atomic_path, write_json, write_text
-from mmdrake.robot import DRIVE_SPEED_LIMIT
-from mmdrake.run import SPEED_STAGES
-from mmdrake.scenario import ScenarioError
+from mmdrake.core.robot import DRIVE_SPEED_LIMIT
+from mmdrake.outputs.files import atomic_path, write_json, write_text
+from mmdrake.sim.config import ScenarioError
+from mmdrake.sim.session import SPEED_STAGES
+from mmdrake.tools import scenes
 
-DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
+DIAGRAMS = Path(__file__).resolve().parents[1] / "scenarios"
 OBSTACLE_COUNTS = (0, 1, 10, 100)
 DEFAULT_KS = (0, 1, 3, 5)
 DEFAULT_FAMILIES = ("mixed",)
@@ -163,7 +163,7 @@ def _jacobian_calls(built, context):
     """The (frame, points, angular?) Jacobian calls MoveRobot makes at this state."""
     from pydrake.multibody.tree import BodyIndex
 
-    from mmdrake.pseudo_wrench import PseudoWrenches
+    from mmdrake.core.pseudo_wrench import PseudoWrenches
 
     bundles = [s.GetOutputPort("wrenches").Eval(s.GetMyContextFromRoot(context))
                for s in built.schemas]
@@ -188,8 +188,8 @@ def measure_step(n: int, *, rounds: int = 20, batch: int = 100,
     from pydrake.multibody.tree import JacobianWrtVariable
     from pydrake.systems.analysis import Simulator
 
-    from mmdrake.diagram import build_diagram
-    from mmdrake.scenario import scenario_from_data
+    from mmdrake.sim.builder import build_diagram
+    from mmdrake.sim.config import scenario_from_data
 
     s = scenario_from_data(scenes.deep_merge(step_scene(n), overrides or {}),
                            source=f"step_scene({n})")
@@ -293,9 +293,9 @@ def paper_scenarios() -> list[Path]:
 
 
 def _simulate_once(path: Path, record: bool) -> dict:
-    from mmdrake.diagram import build_diagram
-    from mmdrake.run import simulate
-    from mmdrake.scenario import load_scenario
+    from mmdrake.sim.builder import build_diagram
+    from mmdrake.sim.config import load_scenario
+    from mmdrake.sim.session import simulate
 
     s = load_scenario(path)
     out = {"scenario": s.name, "recording": record}
@@ -304,7 +304,7 @@ def _simulate_once(path: Path, record: bool) -> dict:
         result = simulate(built)
         out.update(wall_s=result.report["wall_time"], total_s=result.report["wall_time"])
     else:
-        from mmdrake import recording
+        from mmdrake.outputs import recording
 
         built = build_diagram(s, meshcat=recording.make_meshcat(), source=str(path))
         recorder = recording.Recorder(built)
@@ -331,7 +331,7 @@ def sim_speed(paths=None, *, repeats: int = 3, recording: bool = True,
     paths = paper_scenarios() if paths is None else [Path(p) for p in paths]
     if recording:
         try:
-            import mmdrake.recording  # noqa: F401
+            import mmdrake.outputs.recording  # noqa: F401
         except ImportError:  # an older tree: no HTML recording to time
             recording = False
     rows = []
@@ -416,7 +416,7 @@ def run_scene(task: SceneTask) -> dict:
 
     Never raises for a bad scene: the outcome's status is then "error".
     """
-    from mmdrake.run import run_scenario
+    from mmdrake.sim.session import run_scenario
 
     data = scenes.scene_data(task.seed, task.k, task.family)
     lower = scenes.time_lower_bound(data)
@@ -1005,7 +1005,7 @@ def markdown(report: dict, plots: dict | None = None) -> str:
     if suite:
         lines += ["## Success suite", "",
                   f"Scenes: seeds {suite['seeds'][0]}-{suite['seeds'][1]} "
-                  f"(`mmdrake.scenes`), run on "
+                  f"(`mmdrake.tools.scenes`), run on "
                   + (f"Dask at {suite['scheduler']}" if suite["scheduler"]
                      else f"{suite['workers']} local processes")
                   + f" in {suite['wall_s']:.0f} s. T/T_lb: time to goal over its lower "
@@ -1258,7 +1258,7 @@ with the machine, versions and date:
 
   control-step cost  median and p90 of one control step with 0, 1, 10, 100
                      obstacles beside the floor (the raw Drake calls it needs)
-  simulation speed   real-time factor of each paper scenario (diagrams/), with
+  simulation speed   real-time factor of each paper scenario (scenarios/), with
                      and without the HTML recording
   success suite      N seeded random scenes x K obstacles x scene families:
                      reach rate, collisions, stuck/timeout/unreachable counts,

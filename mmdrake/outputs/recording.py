@@ -19,7 +19,7 @@ import numpy as np
 from pydrake.geometry import Meshcat, MeshcatParams, Rgba, Sphere
 from pydrake.math import RigidTransform
 
-from mmdrake.outputs import write_text
+from mmdrake.outputs.files import write_text
 
 DEFAULT_FPS = 30.0
 GOAL_RGBA = Rgba(0.10, 0.70, 0.25, 0.85)
@@ -158,8 +158,8 @@ def record(scenario, path: str | Path | None = None, *, fps: float = DEFAULT_FPS
 
     Writes the HTML to `path` when given.
     """
-    from mmdrake.diagram import build_diagram
-    from mmdrake.run import simulate
+    from mmdrake.sim.builder import build_diagram
+    from mmdrake.sim.session import simulate
 
     built = build_diagram(scenario, meshcat=make_meshcat(), source=source,
                           extra_schemas=extra_schemas)

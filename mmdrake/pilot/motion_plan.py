@@ -22,8 +22,8 @@ import math
 
 import numpy as np
 
-from mmdrake.navigator import BaseMap, Navigator, goal_region
-from mmdrake.robot import DRIVE_SPEED_LIMIT, STEER_RATE_LIMIT
+from mmdrake.core.robot import DRIVE_SPEED_LIMIT, STEER_RATE_LIMIT
+from mmdrake.pilot.navigator import BaseMap, Navigator, goal_region
 
 _GRID_DETOUR = 1.0 / math.cos(math.pi / 8)
 

@@ -34,10 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mmdrake import scenario as sc
-from mmdrake.navigator import BaseMap, Navigator, goal_region
-from mmdrake.outputs import write_text
-from mmdrake.robot import (
+from mmdrake.core.robot import (
     BASE_RADIUS,
     DRIVE_SPEED_LIMIT,
     MIN_CONTACT_FREE_GOAL_HEIGHT,
@@ -45,6 +42,9 @@ from mmdrake.robot import (
     fold_line_angle,
     horizontal_reach,
 )
+from mmdrake.outputs.files import write_text
+from mmdrake.pilot.navigator import BaseMap, Navigator, goal_region
+from mmdrake.sim import config as sc
 
 FAMILIES = ("mixed", "spheres", "floor")
 _FAMILY_ID = {name: i + 1 for i, name in enumerate(FAMILIES)}

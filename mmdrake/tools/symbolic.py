@@ -65,7 +65,7 @@ from pydrake.multibody.tree import (
 )
 from pydrake.symbolic import Expression, ExpressionKind, Variable
 
-from mmdrake.robot import BASE_HEIGHT, TIP_FRAME, make_robot_plant
+from mmdrake.core.robot import BASE_HEIGHT, TIP_FRAME, make_robot_plant
 
 # The paper's names for the joint positions (section 3, mechanism description).
 JOINT_SYMBOLS = {"base_x": "x", "base_y": "y", "steer": "q1", "waist": "q3",
@@ -815,7 +815,7 @@ def make_function(d: Derived, name: str | None = None):
     """The generated Python function, compiled: f(q, p=None) -> numpy array."""
     name = name or default_function_name(d)
     namespace: dict = {}
-    exec(compile(to_python(d, name), f"<mmdrake.symbolic {name}>", "exec"), namespace)
+    exec(compile(to_python(d, name), f"<mmdrake.tools.symbolic {name}>", "exec"), namespace)
     return namespace[name]
 
 
@@ -875,8 +875,8 @@ def register_cli(sub) -> None:
 
 
 def _cli(args) -> int:
-    from mmdrake.outputs import write_text
-    from mmdrake.scenario import ScenarioError
+    from mmdrake.outputs.files import write_text
+    from mmdrake.sim.config import ScenarioError
 
     t0 = time.perf_counter()
     robot = SymbolicRobot(inertia=args.inertia)

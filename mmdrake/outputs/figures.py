@@ -34,8 +34,8 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon, Rectangle  # noqa: E402
 from pydrake.geometry import Box, Capsule, Cylinder, Ellipsoid, Role, Sphere  # noqa: E402
 
-from mmdrake.outputs import atomic_path, write_text  # noqa: E402
-from mmdrake.robot import BASE_RADIUS, RATES  # noqa: E402
+from mmdrake.core.robot import BASE_RADIUS, RATES  # noqa: E402
+from mmdrake.outputs.files import atomic_path, write_text  # noqa: E402
 
 DPI = 100
 # Pixel sizes of each figure (width, height): tests and users can rely on them.
@@ -398,7 +398,7 @@ def time_plots(result):
     if built.obstacle_names and len(t):
         ax.plot(t, clearance, color="#8c564b", lw=1.6, label="robot to obstacles")
         a = built.scenario.controller.avoid_obstacles
-        from mmdrake import monitor
+        from mmdrake.sim import monitor
         coarse = getattr(monitor, "COARSE_PERIOD", None)
         if coarse:
             ax.text(0.99, 0.1, f"beyond the influence threshold the monitor samples "
@@ -508,7 +508,7 @@ def diagram_dot(built) -> str:
              '  node [shape=plaintext, fontname="Helvetica", fontsize=11];',
              '  edge [fontname="Helvetica", fontsize=8, color="#555555", arrowsize=0.7];',
              f'  label=<<b>{html.escape(diagram.get_name())}</b>: the diagram as wired by '
-             f'mmdrake.diagram.build_diagram<br/><font point-size="10">red: the '
+             f'mmdrake.sim.builder.build_diagram<br/><font point-size="10">red: the '
              f'feedback edge (rates into the integrator); the MultibodyPlant is the '
              f'kinematic model inside position_to_pose</font>>; labelloc=t; '
              f'fontname="Helvetica"; fontsize=13;']

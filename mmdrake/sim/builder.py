@@ -31,16 +31,11 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Demultiplexer
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
-from mmdrake import scenario as sc
-from mmdrake.damping import ArtificialDamping, PiecewiseLinear
-from mmdrake.integrator import SynchroDriveIntegrator
-from mmdrake.monitor import RunMonitor
-from mmdrake.motion_plan import plan_base_motion
-from mmdrake.move_robot import MoveRobot
-from mmdrake.navigator import BaseMap, Navigator
-from mmdrake.pilot import Pilot, PilotEvent, select_damping, timed_slack
-from mmdrake.robot import RATES, SELF_PAIRS, RobotModel, add_robot
-from mmdrake.schemas import (
+from mmdrake.core.damping import ArtificialDamping, PiecewiseLinear
+from mmdrake.core.integrator import SynchroDriveIntegrator
+from mmdrake.core.move_robot import MoveRobot
+from mmdrake.core.robot import RATES, SELF_PAIRS, RobotModel, add_robot
+from mmdrake.core.schemas import (
     AvoidJointLimits,
     AvoidPast,
     AvoidStaticObstacles,
@@ -49,6 +44,11 @@ from mmdrake.schemas import (
     Noise,
     RepulsionProfile,
 )
+from mmdrake.pilot.motion_plan import plan_base_motion
+from mmdrake.pilot.navigator import BaseMap, Navigator
+from mmdrake.pilot.supervisor import Pilot, PilotEvent, select_damping, timed_slack
+from mmdrake.sim import config as sc
+from mmdrake.sim.monitor import RunMonitor
 
 
 @dataclasses.dataclass
