@@ -165,6 +165,25 @@ class RobotModel:
         return out
 
 
+def wrap_angle(a: float) -> float:
+    """The angle in [-pi, pi)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class RobotKinematics:
+    """A private plant context that is re-posed only when the positions change."""
+
+    def __init__(self, robot: RobotModel):
+        self.plant = robot.plant
+        self.context = robot.plant.CreateDefaultContext()
+        self._q = None
+
+    def set(self, q: np.ndarray):
+        if self._q is None or not np.array_equal(q, self._q):
+            self._q = np.array(q, copy=True)
+            self.plant.SetPositions(self.context, self._q)
+
+
 def make_robot_plant() -> tuple[MultibodyPlant, RobotModel]:
     """A finalized plant holding only the robot (for kinematics without a diagram)."""
     plant = MultibodyPlant(0.0)

@@ -74,7 +74,7 @@ from mmdrake.core.robot import (
     fold_line_angle,
     horizontal_reach,
 )
-from mmdrake.core.schemas import waist_detour
+from mmdrake.extensions.unwind import waist_detour
 from mmdrake.pilot.motion_plan import TimedMotion
 from mmdrake.pilot.navigator import Navigator
 from mmdrake.sim import config as sc

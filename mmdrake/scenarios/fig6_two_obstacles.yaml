@@ -13,7 +13,7 @@ obstacles:
 room: {size: [5.0, 5.0]}
 duration: 30.0
 control_period: 0.01
+method: paper  # the paper's method exactly as published: no extension, no pilot
 controller:
-  method: paper  # the paper's method exactly as published
   # The paper gives no threshold or gain; these are the estimates its runs use.
   avoid_obstacles: {gain: 3.0, influence: 0.3}

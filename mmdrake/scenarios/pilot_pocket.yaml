@@ -4,7 +4,7 @@
 # `plan_first: false`) the pilot sees the stall, asks its navigator for a route on
 # the obstacle map, hands the waypoints to the move-to-waypoint schema until the
 # base is within the arm's reach, and the reactive layer finishes the reach.
-# diagrams/pilot_timed.yaml is the same pocket with every default.
+# scenarios/pilot_timed.yaml is the same pocket with every default.
 name: pilot_pocket
 description: "The pilot's planned route out of a U-shaped pocket (paper section 6)"
 start: {base_x: 1.0, base_y: 2.5, steer: 0.0, waist: -0.6, shoulder: 0.1, elbow: 0.2, wrist_tilt: 0.2}
@@ -22,6 +22,5 @@ obstacles:
 room: {size: [5.0, 5.0]}
 duration: 40.0
 control_period: 0.01
-controller:
-  method: default  # every beyond-the-paper part on, the pilot included
-  pilot: {plan_first: false}  # no timed motion before the start: a route after the stall
+method: default  # every beyond-the-paper part on, the pilot included
+pilot: {plan_first: false}  # no timed motion before the start: a route after the stall

@@ -1,4 +1,4 @@
-# Beyond the paper (issue 7): the pocket of diagrams/pilot_pocket.yaml with every
+# Beyond the paper (issue 7): the pocket of scenarios/pilot_pocket.yaml with every
 # default. Before the start the pilot plans a timed motion of the base with the
 # synchro-drive's limits (drive along the wheels, either way, at most 1.22 m/s,
 # steering at most 75 deg/s), round the pocket to within the arm's reach of the
@@ -21,5 +21,4 @@ obstacles:
 room: {size: [5.0, 5.0]}
 duration: 40.0
 control_period: 0.01
-controller:
-  method: default  # every beyond-the-paper part on, the pilot included
+method: default  # every beyond-the-paper part on, the pilot included

@@ -9,13 +9,15 @@ the last `stuck_time` seconds; otherwise the run goes on until its duration
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
 from pydrake.systems.framework import LeafSystem
 
-from mmdrake.core.robot import RATES, RobotModel
-from mmdrake.core.schemas import Proximity
+from mmdrake.core.avoid_static_obstacle import Proximity
+from mmdrake.core.robot import DRIVE_SPEED_LIMIT, RATES, RobotModel
 
 REPORT_RADIUS = 2.0  # m: clearances beyond this are logged as this bound
 COARSE_PERIOD = 0.1  # s: how often clearance beyond the influence threshold is sampled
@@ -24,8 +26,10 @@ COARSE_PERIOD = 0.1  # s: how often clearance beyond the influence threshold is 
 class RunMonitor(LeafSystem):
     """Logs time, positions, commanded rates, tip, distance to goal and clearance.
 
-    Inputs: `position` (nq), `rates` (7), `drive_speeds` (4, MoveRobot's stages of
-    the drive's speed), `tip_position` (3), `goal_distance` (1),
+    Inputs: `position` (nq), `rates` (7, the commanded rates), `requested_rates`
+    and `limited_rates` (7, before and after the speed limits),
+    `base_pseudo_forces` (3) and `damping` (7) (for the drive's speed stages),
+    `tip_position` (3), `goal_distance` (1),
     `proximity` (the avoid schema's in-range pairs) and `query` (QueryObject). It
     publishes every control period, at the same instants as the integrator's update,
     so row k holds q_k and the rates commanded from it.
@@ -59,7 +63,11 @@ class RunMonitor(LeafSystem):
         self._ports = {
             "position": self.DeclareVectorInputPort("position", robot.nq),
             "rates": self.DeclareVectorInputPort("rates", len(RATES)),
-            "drive_speeds": self.DeclareVectorInputPort("drive_speeds", 4),
+            "requested_rates": self.DeclareVectorInputPort("requested_rates", len(RATES)),
+            "limited_rates": self.DeclareVectorInputPort("limited_rates", len(RATES)),
+            "base_pseudo_forces": self.DeclareVectorInputPort("base_pseudo_forces", 3),
+            "damping": self.DeclareVectorInputPort("damping", len(RATES)),
+            "base_command": self.DeclareVectorInputPort("base_command", 3),
             "tip_position": self.DeclareVectorInputPort("tip_position", 3),
             "goal_distance": self.DeclareVectorInputPort("goal_distance", 1),
             "proximity": self.DeclareAbstractInputPort("proximity",
@@ -67,8 +75,7 @@ class RunMonitor(LeafSystem):
             "query": self.DeclareAbstractInputPort("query",
                                                    AbstractValue.Make(QueryObject())),
         }
-        if pilot:
-            self._ports["pilot_failed"] = self.DeclareVectorInputPort("pilot_failed", 1)
+        self._ports["pilot_failed"] = self.DeclareVectorInputPort("pilot_failed", 1)
         self.DeclarePeriodicPublishEvent(period, 0.0, self._log)
         self.reset()
 
@@ -137,14 +144,36 @@ class RunMonitor(LeafSystem):
                                     self._obstacles[a if a in self._obstacles else b])
         return best
 
+    def _drive_speeds(self, context, commanded: float) -> list[float]:
+        """Where the drive's speed goes, stage by stage, each capped at its limit:
+        the speed the base's pseudo-force would give with the wheels on its line
+        (|f| / c, or the pilot's commanded speed), with the wheels where they are
+        (the requested drive), after the speed limits, and after the velocity
+        damper (the commanded speed). The drops between them are the speed lost to
+        a weak or cancelled force, to wheels off its line, to the speed limits and
+        to the damper (the run report's `drive_time_split_s`)."""
+        p = self._ports
+        requested = p["requested_rates"].Eval(context)[1]
+        c = p["damping"].Eval(context)[1]
+        command = p["base_command"]
+        if command.HasValue(context) and command.Eval(context)[2]:
+            force = abs(requested) * c
+        else:
+            fx, fy, _ = p["base_pseudo_forces"].Eval(context)
+            force = math.hypot(fx, fy)
+        top = DRIVE_SPEED_LIMIT
+        return [min(force / c, top), min(abs(requested), top),
+                abs(p["limited_rates"].Eval(context)[1]), abs(commanded)]
+
     def _log(self, context):
         t = context.get_time()
         p = self._ports
         distance = float(p["goal_distance"].Eval(context)[0])
         self.rows["t"].append(t)
         self.rows["q"].append(p["position"].Eval(context).copy())
-        self.rows["rates"].append(p["rates"].Eval(context).copy())
-        self.rows["drive_speeds"].append(p["drive_speeds"].Eval(context).copy())
+        rates = p["rates"].Eval(context).copy()
+        self.rows["rates"].append(rates)
+        self.rows["drive_speeds"].append(self._drive_speeds(context, rates[1]))
         self.rows["tip"].append(p["tip_position"].Eval(context).copy())
         self.rows["goal_distance"].append(distance)
         self.rows["clearance"].append(self._clearance(context))

@@ -128,7 +128,7 @@ def make_report(built: MobileManipulatorDiagram, status: str, traj: dict,
         "min_self_clearance_between": [self_a, self_b] if self_a else None,
         "failure": built.monitor.failure if status == "stuck" else (
             "time limit reached" if status == "timeout" else None),
-        "method": built.controller.method,
+        "method": built.scenario.method,
         "pilot_events": [dataclasses.asdict(e) for e in built.pilot.events]
         if built.pilot is not None else [],
         "min_clearance_by_part": {k: float(v) for k, v in sorted(

@@ -1,0 +1,270 @@
+"""The avoid-static-obstacle motor schema (paper 4.2), one system for every obstacle.
+
+Joint repulsion (spherical fields about the joints) and limb repulsion (cylindrical
+fields about the limbs' axes: a force and a torque on the limb's joint), plus a
+steering pseudo-torque away from obstacles. Distances and closest points come
+from SceneGraph's signed-distance query.
+
+Design choice (cost at 100 obstacles): one system serves every obstacle. One
+signed-distance query with `max_distance` equal to the influence threshold
+returns only the pairs in range, so obstacles out of range cost nothing; one
+system per obstacle would pay the framework's per-system cost and a query each.
+Every wrench is labelled with its obstacle, so each obstacle's contribution stays
+separate, as the paper's independent agents.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import QueryObject
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches
+from mmdrake.core.robot import RobotModel, wrap_angle
+
+
+class RepulsionProfile:
+    """Magnitude of a repulsive pseudo-force against signed distance d (paper 4.2).
+
+    The paper leaves the profile within the threshold open. Kinds:
+    - "linear" (default): Arkin's avoid-static-obstacle (IJRR 1989): zero beyond the
+      influence threshold S, rising linearly to `gain` at the safety margin R and
+      on past it, m = gain * (S - d) / (S - R). Continuous (no jump as an obstacle
+      enters range, which a sampled controller would chatter on) and growing without
+      bound into penetration, without the infinity of Arkin's original.
+    - "inverse": Khatib-like, gain * (1/d - 1/S) / (1/R - 1/S), steeper near contact.
+    - "constant": gain within S (the simplest field; jumps at S).
+    """
+
+    KINDS = ("linear", "inverse", "constant")
+
+    def __init__(self, kind: str = "linear", *, gain: float = 3.0,
+                 influence: float = 0.3, margin: float = 0.05):
+        if kind not in self.KINDS:
+            raise ValueError(f"unknown profile {kind!r}; use one of {self.KINDS}")
+        if not influence > margin >= 0.0:
+            raise ValueError(f"needs influence > margin >= 0, got influence "
+                             f"{influence} and margin {margin}")
+        self.kind, self.gain = kind, float(gain)
+        self.influence, self.margin = float(influence), float(margin)
+
+    def __call__(self, d: float) -> float:
+        s, r = self.influence, self.margin
+        if d >= s:
+            return 0.0
+        if self.kind == "linear":
+            return self.gain * (s - d) / (s - r)
+        if self.kind == "inverse":
+            d_eff = max(d, 1e-3)
+            return self.gain * (1.0 / d_eff - 1.0 / s) / (1.0 / max(r, 1e-3) - 1.0 / s)
+        return self.gain
+
+
+# Self pairs farther apart than this are dropped from Proximity: several (the elbow
+# and the turret, the upper arm and the base) sit 0.1-0.3 m apart in most poses,
+# and nothing acts on them there (the self-avoidance threshold is 0.03 m, the
+# velocity damper allows 0.27 m/s of closing at 0.1 m).
+SELF_RANGE = 0.1  # m
+
+
+class Proximity:
+    """Robot-obstacle and robot-self pairs within range, from one signed-distance query.
+
+    Obstacle pairs, per pair: signed distance (m), the robot geometry's id and part
+    name, the obstacle's id and name, the closest point on the robot in its geometry
+    frame, and the unit normal pointing away from the obstacle (world frame).
+    Self pairs (the robot's own non-adjacent pairs the model allows, see
+    robot.SELF_PAIRS): distance, both ids and names, both closest points, and the
+    normal pointing from B to A; only those closer than SELF_RANGE.
+    """
+
+    __slots__ = ("distance", "robot_id", "part", "obstacle_id", "obstacle", "p_GC",
+                 "n_away", "self_distance", "self_ids", "self_parts", "self_points",
+                 "self_normal")
+
+    def __init__(self):
+        self.distance: list[float] = []
+        self.robot_id: list = []
+        self.part: list[str] = []
+        self.obstacle_id: list = []
+        self.obstacle: list[str] = []
+        self.p_GC: list[np.ndarray] = []
+        self.n_away: list[np.ndarray] = []
+        self.self_distance: list[float] = []
+        self.self_ids: list[tuple] = []
+        self.self_parts: list[tuple[str, str]] = []
+        self.self_points: list[tuple[np.ndarray, np.ndarray]] = []
+        self.self_normal: list[np.ndarray] = []
+
+    def __len__(self) -> int:
+        return len(self.distance)
+
+    def closest(self) -> tuple[float, str, str] | None:
+        """(distance, robot part, obstacle) of the closest obstacle pair, or None."""
+        if not self.distance:
+            return None
+        k = int(np.argmin(self.distance))
+        return self.distance[k], self.part[k], self.obstacle[k]
+
+
+ZERO = np.zeros(3)
+ZERO.flags.writeable = False
+
+
+def cross(a, b) -> np.ndarray:
+    """a x b for 3-vectors, without numpy.cross's per-call overhead."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
+def limb_wrench(query, info, gid, p_GC, f, out):
+    """Appends to `out` (body, p_BP, force, torque lists) the pseudo-force f at
+    point p_GC of a limb's geometry, moved to the limb's joint (its body origin):
+    the force and the torque it makes there (paper 4.2's limb repulsion)."""
+    R_WG = query.GetPoseInWorld(gid).rotation()
+    out[0].append(info.body)
+    out[1].append(ZERO)
+    out[2].append(f)
+    out[3].append(cross(R_WG.multiply(p_GC - info.p_GBo), f))
+
+
+class AvoidStaticObstacles(LeafSystem):
+    """Repels every joint and limb from every obstacle within the threshold.
+
+    .. pydrake_system::
+
+        name: AvoidStaticObstacles
+        input_ports:
+        - query
+        - position
+        - repulsion_scale (optional)
+        output_ports:
+        - proximity
+        - wrenches
+        - clearance
+
+    `proximity` (Proximity): the pairs in range, robot-obstacle and robot-self,
+    from one signed-distance query with `max_distance` = the threshold.
+    `wrenches`: for each robot-obstacle pair closer than the threshold:
+    - joint repulsion: a geometry named `joint_*` is a spherical field about a
+      joint; the force pushes the joint straight away from the obstacle, at it;
+    - limb repulsion: a geometry named `limb_*` is a cylindrical field about the
+      limb's axis; the force pushes its closest point away, applied as a force
+      and a torque on the limb's joint (the body origin);
+    - steering: for pairs with the base, a pseudo-torque turning the wheels
+      toward the direction away from the obstacle, weighted by the profile.
+    `clearance` (1): the smallest robot-obstacle signed distance in range, or the
+    threshold when nothing is in range.
+    `repulsion_scale` (1), when connected, multiplies every field: the pilot's
+    final approach (paper 6).
+    """
+
+    def __init__(self, robot: RobotModel, robot_geometries: dict,
+                 obstacle_names: dict, *, profile: RepulsionProfile,
+                 steer_gain: float = 1.0):
+        super().__init__()
+        self._profile = profile
+        self._steer_gain = float(steer_gain)
+        self._i_steer = robot.q_index["steer"]
+        self._infos = dict(robot_geometries)
+        self._parts = {gid: info.name for gid, info in robot_geometries.items()}
+        self._obstacles = dict(obstacle_names)
+        self._sources = {gid: f"obstacle:{name}" for gid, name in obstacle_names.items()}
+        self._base_body = robot.base_body
+        self._query_port = self.DeclareAbstractInputPort(
+            "query", AbstractValue.Make(QueryObject()))
+        self._position_port = self.DeclareVectorInputPort("position", robot.nq)
+        self._repulsion_port = self.DeclareVectorInputPort("repulsion_scale", 1)
+        self._proximity_port = self.DeclareAbstractOutputPort(
+            "proximity", lambda: AbstractValue.Make(Proximity()), self._calc_proximity)
+        self.DeclareAbstractOutputPort(
+            "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc_wrenches)
+        self.DeclareVectorOutputPort("clearance", BasicVector(1), self._calc_clearance)
+
+    @property
+    def influence(self) -> float:
+        return self._profile.influence
+
+    @property
+    def profile(self) -> RepulsionProfile:
+        return self._profile
+
+    def _calc_proximity(self, context, output):
+        query = self._query_port.Eval(context)
+        prox = Proximity()
+        obstacles, parts = self._obstacles, self._parts
+        influence = self._profile.influence
+        for pair in query.ComputeSignedDistancePairwiseClosestPoints(influence):
+            a, b = pair.id_A, pair.id_B
+            if a in obstacles and b in parts:
+                robot_id, obstacle_id, p_GC, n = b, a, pair.p_BCb, -pair.nhat_BA_W
+            elif b in obstacles and a in parts:
+                robot_id, obstacle_id, p_GC, n = a, b, pair.p_ACa, pair.nhat_BA_W
+            elif a in parts and b in parts:
+                if pair.distance >= SELF_RANGE:
+                    continue
+                prox.self_distance.append(pair.distance)
+                prox.self_ids.append((a, b))
+                prox.self_parts.append((parts[a], parts[b]))
+                prox.self_points.append((pair.p_ACa, pair.p_BCb))
+                prox.self_normal.append(pair.nhat_BA_W)
+                continue
+            else:
+                continue
+            if pair.distance >= influence:
+                continue
+            prox.distance.append(pair.distance)
+            prox.robot_id.append(robot_id)
+            prox.part.append(parts[robot_id])
+            prox.obstacle_id.append(obstacle_id)
+            prox.obstacle.append(obstacles[obstacle_id])
+            prox.p_GC.append(p_GC)
+            prox.n_away.append(n)
+        output.set_value(prox)
+
+    def _calc_clearance(self, context, output):
+        prox = self._proximity_port.Eval(context)
+        output.SetAtIndex(0, min(prox.distance, default=self._profile.influence))
+
+
+    def _calc_wrenches(self, context, output):
+        prox = self._proximity_port.Eval(context)
+        if not len(prox):
+            output.set_value(NO_WRENCHES)
+            return
+        query = self._query_port.Eval(context)
+        steer_angle = self._position_port.Eval(context)[self._i_steer]
+        body, p_BP, force, torque, source = [], [], [], [], []
+        rows = (body, p_BP, force, torque)
+        steer_by_source: dict[str, float] = {}
+        scale = 1.0
+        if self._repulsion_port.HasValue(context):
+            scale = self._repulsion_port.Eval(context)[0]
+        for k, distance in enumerate(prox.distance):
+            gid = prox.robot_id[k]
+            info = self._infos[gid]
+            magnitude = self._profile(distance) * scale
+            if magnitude == 0.0:
+                continue
+            n_away = prox.n_away[k]
+            f = magnitude * n_away
+            key = self._sources[prox.obstacle_id[k]]
+            source.append(key)
+            if info.kind == "joint":
+                body.append(info.body)
+                p_BP.append(info.p_BG)
+                force.append(f)
+                torque.append(ZERO)
+            else:
+                limb_wrench(query, info, gid, prox.p_GC[k], f, rows)
+            if info.body == self._base_body and (n_away[0] or n_away[1]):
+                away = math.atan2(n_away[1], n_away[0])
+                s = (self._steer_gain * magnitude / self._profile.gain
+                     * wrap_angle(away - steer_angle))
+                steer_by_source[key] = steer_by_source.get(key, 0.0) + s
+        output.set_value(PseudoWrenches(
+            body=body, p_BP=p_BP, force=force, torque=torque, source=source,
+            steer=sum(steer_by_source.values()), steer_by_source=steer_by_source))

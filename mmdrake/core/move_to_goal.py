@@ -1,0 +1,89 @@
+"""The move-to-goal motor schema (paper 4.1) and the goal-reached test (4, step 1)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from mmdrake.core.pseudo_wrench import PseudoWrenches
+from mmdrake.core.robot import RobotKinematics, RobotModel, wrap_angle
+
+
+class MoveToGoal(LeafSystem):
+    """Pulls the gripper tip toward the goal and steers the wheels toward it.
+
+    .. pydrake_system::
+
+        name: MoveToGoal
+        input_ports:
+        - position
+        - gain_scale (optional)
+        output_ports:
+        - wrenches
+        - goal_distance
+        - tip_position
+
+    `wrenches`: f = f_c * u_{g/ee} on the gripper tip (eq. 2) and a steering
+    pseudo-torque k_s * angle(wheels -> line base-to-goal) (4.1); once the tip is
+    within `tolerance` of the goal, `halt` and no force (4, step 1).
+    `goal_distance` (1): |goal - tip| (m). `tip_position` (3): the tip, world frame.
+    `gain_scale` (1), when connected, multiplies f_c: the pilot's way to
+    reconfigure the schema (paper 6).
+    """
+
+    def __init__(self, robot: RobotModel, goal, *, gain: float = 1.0,
+                 steer_gain: float = 1.0, tolerance: float = 0.02):
+        super().__init__()
+        self._robot = robot
+        self._kin = RobotKinematics(robot)
+        self._goal = np.asarray(goal, dtype=float).reshape(3)
+        self._gain = float(gain)
+        self._steer_gain = float(steer_gain)
+        self._tolerance = float(tolerance)
+        self._i_x = robot.q_index["base_x"]
+        self._i_y = robot.q_index["base_y"]
+        self._i_steer = robot.q_index["steer"]
+        self._body = np.array([robot.tip_body])
+        self._p_BP = robot.p_BTip.reshape(1, 3)
+        self._position_port = self.DeclareVectorInputPort("position", robot.nq)
+        self._scale_port = self.DeclareVectorInputPort("gain_scale", 1)
+        self.DeclareAbstractOutputPort(
+            "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc_wrenches)
+        self.DeclareVectorOutputPort("goal_distance", BasicVector(1), self._calc_distance)
+        self._tip_port = self.DeclareVectorOutputPort("tip_position", BasicVector(3),
+                                                      self._calc_tip)
+
+    @property
+    def goal(self) -> np.ndarray:
+        return self._goal.copy()
+
+    def _calc_tip(self, context, output):
+        self._kin.set(self._position_port.Eval(context))
+        output.SetFromVector(
+            self._robot.tip_frame.CalcPoseInWorld(self._kin.context).translation())
+
+    def _calc_distance(self, context, output):
+        tip = self._tip_port.Eval(context)
+        output.SetAtIndex(0, float(np.linalg.norm(self._goal - tip)))
+
+    def _calc_wrenches(self, context, output):
+        q = self._position_port.Eval(context)
+        error = self._goal - self._tip_port.Eval(context)
+        distance = float(np.linalg.norm(error))
+        if distance <= self._tolerance:
+            output.set_value(PseudoWrenches(halt=True))
+            return
+        scale = (self._scale_port.Eval(context)[0] if self._scale_port.HasValue(context)
+                 else 1.0)
+        force = (self._gain * scale / distance) * error
+        dx = self._goal[0] - q[self._i_x]
+        dy = self._goal[1] - q[self._i_y]
+        steer = 0.0
+        if dx * dx + dy * dy > 1e-12:
+            steer = self._steer_gain * wrap_angle(math.atan2(dy, dx) - q[self._i_steer])
+        output.set_value(PseudoWrenches(
+            body=self._body, p_BP=self._p_BP, force=[force], torque=np.zeros((1, 3)),
+            source=["goal"], steer=steer, steer_by_source={"goal": steer}))

@@ -1,0 +1,68 @@
+"""The noise motor schema (paper 2.3, Arkin 1989): a random pull on the base."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches
+from mmdrake.core.robot import RobotModel, wrap_angle
+
+
+def gain_with_extra(gain: float, port, context) -> float:
+    """`gain` plus the optional input's value, when that input is connected."""
+    return gain + port.Eval(context)[0] if port.HasValue(context) else gain
+
+
+class Noise(LeafSystem):
+    """The noise schema (paper 2.3, Arkin 1989): a random pseudo-force on the base.
+
+    A horizontal force of magnitude `gain` whose direction is drawn afresh every
+    `persistence` seconds, with a steering pseudo-torque toward it. The direction in
+    window k is drawn from numpy's generator seeded with (seed, k), so a run is the
+    same every time and needs no state.
+    Input `position` (nq); optional input `extra_gain` (1), added to `gain` (the
+    pilot's switch); output `wrenches`.
+    """
+
+    def __init__(self, robot: RobotModel, *, gain: float, persistence: float,
+                 seed: int, steer_gain: float = 1.0):
+        super().__init__()
+        if not persistence > 0:
+            raise ValueError(f"persistence must be positive, got {persistence}")
+        self._gain, self._persistence = float(gain), float(persistence)
+        self._seed = int(seed)
+        self._steer_gain = float(steer_gain)
+        self._base = np.array([robot.base_body])
+        self._i_steer = robot.q_index["steer"]
+        self._window = -1
+        self._angle = 0.0
+        self._position_port = self.DeclareVectorInputPort("position", robot.nq)
+        self._extra_port = self.DeclareVectorInputPort("extra_gain", 1)
+        self.DeclareAbstractOutputPort(
+            "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc)
+
+    def direction(self, t: float) -> float:
+        """The noise direction (rad) at time t."""
+        window = int(t // self._persistence)
+        if window != self._window:
+            rng = np.random.default_rng([self._seed, window])
+            self._window, self._angle = window, float(rng.uniform(-math.pi, math.pi))
+        return self._angle
+
+    def _calc(self, context, output):
+        gain = gain_with_extra(self._gain, self._extra_port, context)
+        if gain == 0.0:
+            output.set_value(NO_WRENCHES)
+            return
+        a = self.direction(context.get_time())
+        steer = self._steer_gain * wrap_angle(
+            a - self._position_port.Eval(context)[self._i_steer])
+        output.set_value(PseudoWrenches(
+            body=self._base, p_BP=np.zeros((1, 3)),
+            force=[[gain * math.cos(a), gain * math.sin(a), 0.0]],
+            torque=np.zeros((1, 3)), source=["noise"], steer=steer,
+            steer_by_source={"noise": steer}))

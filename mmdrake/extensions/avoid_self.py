@@ -1,0 +1,72 @@
+"""Self-avoidance (beyond the paper): the robot's own non-adjacent parts repel."""
+
+from __future__ import annotations
+
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import QueryObject
+from pydrake.systems.framework import LeafSystem
+
+from mmdrake.core.avoid_static_obstacle import Proximity, RepulsionProfile, limb_wrench
+from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches
+from mmdrake.extensions.velocity_damper import SELF_MARGIN
+
+INFLUENCE = 0.03  # m; self pairs closer than this repel
+
+
+class AvoidSelf(LeafSystem):
+    """Equal and opposite pseudo-forces at the closest points of the robot's own
+    pairs in range (robot.SELF_PAIRS), a linear field from 0 at INFLUENCE to
+    `gain` at the velocity damper's SELF_MARGIN. Internal forces: they cancel on
+    the base joints, and only fold the arm away from the base.
+
+    .. pydrake_system::
+
+        name: AvoidSelf
+        input_ports:
+        - query
+        - proximity
+        - repulsion_scale (optional)
+        output_ports:
+        - wrenches
+
+    `proximity` is the avoid-static-obstacle schema's (its self pairs);
+    `repulsion_scale` (1), when connected, multiplies the field (the pilot).
+    """
+
+    def __init__(self, robot_geometries: dict, *, gain: float):
+        super().__init__()
+        self._profile = RepulsionProfile("linear", gain=gain, influence=INFLUENCE,
+                                         margin=SELF_MARGIN)
+        self._infos = dict(robot_geometries)
+        self._query_port = self.DeclareAbstractInputPort(
+            "query", AbstractValue.Make(QueryObject()))
+        self._proximity_port = self.DeclareAbstractInputPort(
+            "proximity", AbstractValue.Make(Proximity()))
+        self._repulsion_port = self.DeclareVectorInputPort("repulsion_scale", 1)
+        self.DeclareAbstractOutputPort(
+            "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc)
+
+    def _calc(self, context, output):
+        prox = self._proximity_port.Eval(context)
+        if not prox.self_distance:
+            output.set_value(NO_WRENCHES)
+            return
+        scale = 1.0
+        if self._repulsion_port.HasValue(context):
+            scale = self._repulsion_port.Eval(context)[0]
+        query = self._query_port.Eval(context)
+        body, p_BP, force, torque, source = [], [], [], [], []
+        rows = (body, p_BP, force, torque)
+        for k, distance in enumerate(prox.self_distance):
+            magnitude = scale * self._profile(distance)
+            if magnitude == 0.0:
+                continue
+            a, b = prox.self_ids[k]
+            f = magnitude * prox.self_normal[k]
+            p_A, p_B = prox.self_points[k]
+            limb_wrench(query, self._infos[a], a, p_A, f, rows)
+            limb_wrench(query, self._infos[b], b, p_B, -f, rows)
+            name = "self:{}-{}".format(*prox.self_parts[k])
+            source += [name, name]
+        output.set_value(PseudoWrenches(body=body, p_BP=p_BP, force=force,
+                                        torque=torque, source=source))

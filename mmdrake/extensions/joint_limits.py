@@ -1,0 +1,68 @@
+"""Joint-limit avoidance (beyond the paper): arm joints pushed off their limits."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from mmdrake.core.pseudo_wrench import PseudoWrenches
+from mmdrake.core.robot import ARM_JOINTS, RobotKinematics, RobotModel
+
+MARGIN = 0.35  # rad; the push acts within this distance of a limit
+
+
+class AvoidJointLimits(LeafSystem):
+    """Joint-limit avoidance (beyond the paper): pushes arm joints off their limits.
+
+    Within `margin` (rad) of a limit, a pseudo-torque rising linearly from zero to
+    `gain` at the limit turns the joint back. It is expressed as pseudo-wrenches, like
+    every schema's output: a torque about the joint's axis on the child body and the
+    opposite torque on the parent body, so J^T maps it onto that joint alone.
+    Input `position` (nq); optional input `gain_scale` (1), multiplying `gain` (the
+    pilot's final approach); output `wrenches`.
+    """
+
+    def __init__(self, robot: RobotModel, *, gain: float, margin: float = MARGIN):
+        super().__init__()
+        if not margin > 0:
+            raise ValueError(f"margin must be positive, got {margin}")
+        plant = robot.plant
+        self._gain, self._margin = float(gain), float(margin)
+        self._kin = RobotKinematics(robot)
+        self._joints = []
+        for name in ARM_JOINTS:
+            joint = plant.GetJointByName(name, robot.instance)
+            self._joints.append((
+                robot.q_index[name], robot.q_lower[robot.q_index[name]],
+                robot.q_upper[robot.q_index[name]], joint.frame_on_child(),
+                joint.revolute_axis(), int(joint.child_body().index()),
+                int(joint.parent_body().index()), name))
+        self._position_port = self.DeclareVectorInputPort("position", robot.nq)
+        self._scale_port = self.DeclareVectorInputPort("gain_scale", 1)
+        self.DeclareAbstractOutputPort(
+            "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc)
+
+    def _calc(self, context, output):
+        q = self._position_port.Eval(context)
+        gain = self._gain
+        if self._scale_port.HasValue(context):
+            gain *= self._scale_port.Eval(context)[0]
+        body, torque, source = [], [], []
+        for i, lo, hi, frame, axis, child, parent, name in self._joints:
+            push = 0.0
+            if q[i] - lo < self._margin:
+                push = gain * (self._margin - (q[i] - lo)) / self._margin
+            elif hi - q[i] < self._margin:
+                push = -gain * (self._margin - (hi - q[i])) / self._margin
+            if push == 0.0:
+                continue
+            self._kin.set(q)
+            a_W = frame.CalcRotationMatrixInWorld(self._kin.context).multiply(axis)
+            body += [child, parent]
+            torque += [push * a_W, -push * a_W]
+            source += [f"joint_limit:{name}"] * 2
+        n = len(body)
+        output.set_value(PseudoWrenches(
+            body=body, p_BP=np.zeros((n, 3)), force=np.zeros((n, 3)), torque=torque,
+            source=source))

@@ -1,0 +1,131 @@
+"""The velocity damper (beyond the paper; Faverjon and Tournassoud 1987).
+
+Pseudo-forces shape the motion; this bounds it, so the sum of schemas cannot carry
+the robot into contact (for example the synchro-drive's wheels, still turning,
+driving the base along a line that meets an obstacle).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from mmdrake.core.avoid_static_obstacle import Proximity
+from mmdrake.core.robot import RATES, RobotKinematics, RobotModel
+
+OBSTACLE_MARGIN = 0.01  # m; the clearance the damper keeps from obstacles
+SELF_MARGIN = 0.003  # m; the clearance it keeps between the robot's own parts
+
+
+class VelocityDamper(LeafSystem):
+    """Scales the commanded rates down so nothing closes on an obstacle too fast.
+
+    .. pydrake_system::
+
+        name: VelocityDamper
+        input_ports:
+        - position
+        - rates
+        - proximity
+        - base_command (optional)
+        output_ports:
+        - rates
+
+    The drive and arm rates are scaled by one factor k in [0, 1], the largest with
+    which no robot point in range approaches an obstacle faster than
+    rate * (d - OBSTACLE_MARGIN), nor another part of the robot faster than
+    rate * (d - SELF_MARGIN) (smaller: the lowest goals the arm reaches keep only
+    a few millimetres between the wrist and the base). While `base_command` is on
+    (its third entry not 0: the pilot driving a planned motion), the steering
+    rate is scaled too, so a slowed motion keeps to its path.
+    """
+
+    def __init__(self, robot: RobotModel, robot_geometries: dict, *, rate: float,
+                 margin: float = OBSTACLE_MARGIN, self_margin: float = SELF_MARGIN):
+        super().__init__()
+        self._rate = float(rate)
+        self._margin, self._self_margin = float(margin), float(self_margin)
+        self._geometries = dict(robot_geometries)
+        self._robot = robot
+        self._plant = robot.plant
+        self._kin = RobotKinematics(robot)
+        self._frames = {int(i): robot.plant.get_body(i).body_frame()
+                        for i in robot.plant.GetBodyIndices(robot.instance)}
+        self._world = robot.plant.world_frame()
+        self._v_x = robot.v_index["base_x"]
+        self._v_y = robot.v_index["base_y"]
+        self._v_steer = robot.v_index["steer"]
+        self._q_steer = robot.q_index["steer"]
+        self._v_arm = robot.arm_v
+        self._position_port = self.DeclareVectorInputPort("position", robot.nq)
+        self._rates_port = self.DeclareVectorInputPort("rates", len(RATES))
+        self._proximity_port = self.DeclareAbstractInputPort(
+            "proximity", AbstractValue.Make(Proximity()))
+        self._command_port = self.DeclareVectorInputPort("base_command", 3)
+        self.DeclareVectorOutputPort("rates", BasicVector(len(RATES)), self._calc)
+
+    def generalized_velocities(self, q, rates) -> np.ndarray:
+        """The plant's velocities for commanded rates (synchro-drive: v along steer)."""
+        v = np.zeros(self._robot.nv)
+        s = q[self._q_steer]
+        v[self._v_x] = rates[1] * math.cos(s)
+        v[self._v_y] = rates[1] * math.sin(s)
+        v[self._v_steer] = rates[0]
+        v[self._v_arm] = rates[2:]
+        return v
+
+    def _point_velocities(self, points, v) -> np.ndarray:
+        """World velocities (k x 3) of robot points, each (geometry id, point in the
+        geometry's frame), with one Jacobian call per body."""
+        out = np.empty((len(points), 3))
+        groups: dict[int, tuple[list, list]] = {}
+        for n, (gid, p_GC) in enumerate(points):
+            info = self._geometries[gid]
+            rows, p_BC = groups.setdefault(info.body, ([], []))
+            rows.append(n)
+            p_BC.append(info.X_BG.multiply(p_GC))
+        for body, (rows, p_BC) in groups.items():
+            J = self._plant.CalcJacobianTranslationalVelocity(
+                self._kin.context, JacobianWrtVariable.kV, self._frames[body],
+                np.array(p_BC).T, self._world, self._world)
+            out[rows] = (J @ v).reshape(-1, 3)
+        return out
+
+    def scale(self, q, rates, prox: Proximity) -> float:
+        """The largest k in [0, 1] with d_dot(k * rates) >= -rate * (d - margin) for
+        every pair in `prox`, d_dot the rate of change of its signed distance."""
+        if not len(prox) and not prox.self_distance:
+            return 1.0
+        self._kin.set(q)
+        v = self.generalized_velocities(q, rates)
+        n = len(prox.distance)
+        points = list(zip(prox.robot_id, prox.p_GC, strict=True))
+        for (a, b), (p_A, p_B) in zip(prox.self_ids, prox.self_points, strict=True):
+            points += [(a, p_A), (b, p_B)]
+        velocity = self._point_velocities(points, v)
+        k = 1.0
+        for i, d in enumerate(prox.distance):
+            closing = -(prox.n_away[i] @ velocity[i])
+            if closing > 0:
+                allowed = max(0.0, self._rate * (d - self._margin))
+                k = min(k, allowed / closing)
+        for i, d in enumerate(prox.self_distance):
+            closing = -(prox.self_normal[i] @ (velocity[n + 2 * i]
+                                                - velocity[n + 2 * i + 1]))
+            if closing > 0:
+                allowed = max(0.0, self._rate * (d - self._self_margin))
+                k = min(k, allowed / closing)
+        return k
+
+    def _calc(self, context, output):
+        rates = np.array(self._rates_port.Eval(context))
+        q = self._position_port.Eval(context)
+        k = self.scale(q, rates, self._proximity_port.Eval(context))
+        rates[1:] *= k
+        if self._command_port.HasValue(context) and self._command_port.Eval(context)[2]:
+            rates[0] *= k
+        output.SetFromVector(rates)

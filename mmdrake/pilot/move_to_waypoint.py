@@ -1,0 +1,46 @@
+"""Move-to-waypoint: the move-to-goal schema (paper 4.1) aimed at the pilot's waypoint."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches
+from mmdrake.core.robot import RobotModel, wrap_angle
+
+
+class MoveToWaypoint(LeafSystem):
+    """Move-to-goal for the base (paper 4.1's schema, aimed at a waypoint): a
+    horizontal pseudo-force of the input's gain on the base toward the waypoint,
+    with a steering pseudo-torque toward it. The pilot sets the waypoint along a
+    planned route (navigator) and the gain to 0 when no route is followed.
+    Inputs `position` (nq) and `waypoint` (3: x, y, gain); output `wrenches`.
+    """
+
+    def __init__(self, robot: RobotModel, *, steer_gain: float = 1.0):
+        super().__init__()
+        self._steer_gain = float(steer_gain)
+        self._base = np.array([robot.base_body])
+        self._i_xy = [robot.q_index["base_x"], robot.q_index["base_y"]]
+        self._i_steer = robot.q_index["steer"]
+        self._position_port = self.DeclareVectorInputPort("position", robot.nq)
+        self._waypoint_port = self.DeclareVectorInputPort("waypoint", 3)
+        self.DeclareAbstractOutputPort(
+            "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc)
+
+    def _calc(self, context, output):
+        wx, wy, gain = self._waypoint_port.Eval(context)
+        q = self._position_port.Eval(context)
+        dx, dy = wx - q[self._i_xy[0]], wy - q[self._i_xy[1]]
+        r = math.hypot(dx, dy)
+        if gain == 0.0 or r < 1e-9:
+            output.set_value(NO_WRENCHES)
+            return
+        steer = self._steer_gain * wrap_angle(math.atan2(dy, dx) - q[self._i_steer])
+        output.set_value(PseudoWrenches(
+            body=self._base, p_BP=np.zeros((1, 3)),
+            force=[[gain * dx / r, gain * dy / r, 0.0]], torque=np.zeros((1, 3)),
+            source=["waypoint"], steer=steer, steer_by_source={"waypoint": steer}))

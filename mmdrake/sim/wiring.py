@@ -1,0 +1,295 @@
+"""The steps of `build_diagram`: each adds one system, or one group, and wires it.
+
+The paper's core (mmdrake.core) is always there; each extension
+(mmdrake.extensions) is added only when its gain is not 0, and none with
+`method: paper`; the pilot (mmdrake.pilot) only when enabled.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import Demultiplexer
+from pydrake.systems.rendering import MultibodyPositionToGeometryPose
+
+from mmdrake.core.avoid_past import AvoidPast
+from mmdrake.core.avoid_static_obstacle import AvoidStaticObstacles, RepulsionProfile
+from mmdrake.core.damping import PiecewiseLinear
+from mmdrake.core.integrator import SynchroDriveIntegrator
+from mmdrake.core.move_robot import MoveRobot, SpeedLimits
+from mmdrake.core.move_to_goal import MoveToGoal
+from mmdrake.core.noise import Noise
+from mmdrake.core.robot import RATES
+from mmdrake.extensions.avoid_self import AvoidSelf
+from mmdrake.extensions.circulation import Circulation
+from mmdrake.extensions.force_steering import ForceSteering, Sliding
+from mmdrake.extensions.joint_limits import MARGIN as JOINT_LIMIT_MARGIN
+from mmdrake.extensions.joint_limits import AvoidJointLimits
+from mmdrake.extensions.standoff import Standoff
+from mmdrake.extensions.unwind import Unwind
+from mmdrake.extensions.velocity_damper import OBSTACLE_MARGIN, VelocityDamper
+from mmdrake.pilot.commanded_base import CommandedBase
+from mmdrake.pilot.motion_plan import plan_base_motion
+from mmdrake.pilot.move_to_waypoint import MoveToWaypoint
+from mmdrake.pilot.navigator import BaseMap, Navigator
+from mmdrake.pilot.supervisor import Pilot, PilotEvent, fast_damping, timed_slack
+from mmdrake.sim import config as sc
+from mmdrake.sim.world import World
+
+
+def damping_functions(config: sc.DampingConfig) -> dict[str, PiecewiseLinear]:
+    return {name: PiecewiseLinear(getattr(config, name).distances,
+                                  getattr(config, name).values) for name in RATES}
+
+
+class Wiring:
+    """Holds the builder and the ports the next steps connect to."""
+
+    def __init__(self, builder: DiagramBuilder, s: sc.Scenario, world: World):
+        self.builder, self.s, self.world = builder, s, world
+        self.robot = world.robot
+        self.ext = sc.extensions_in_use(s)
+        self.pilot_on = sc.pilot_on(s)
+        self.systems: dict[str, LeafSystem] = {}
+        self.schemas: list[LeafSystem] = []
+        self.rates = None
+        self.position = None
+        self.query = world.scene_graph.get_query_output_port()
+        self.pilot_events: list[PilotEvent] = []
+
+    def add(self, system: LeafSystem, name: str, **inputs) -> LeafSystem:
+        """Adds `system` named `name`, connecting each keyword input port to a port."""
+        system = self.builder.AddSystem(system)
+        system.set_name(name)
+        self.systems[name] = system
+        for port, source in inputs.items():
+            self.builder.Connect(source, system.GetInputPort(port))
+        return system
+
+    def out(self, name: str, port: str):
+        return self.systems[name].GetOutputPort(port)
+
+    def add_schema(self, system: LeafSystem, name: str, **inputs) -> LeafSystem:
+        self.schemas.append(self.add(system, name, **inputs))
+        return system
+
+    def add_integrator(self):
+        """The kinematic integrator holds the positions; SceneGraph's poses follow."""
+        s, plant = self.s, self.world.plant
+        q0 = self.robot.positions_from_dict(dataclasses.asdict(s.start))
+        integrator = self.add(SynchroDriveIntegrator(self.robot, s.control_period, q0),
+                              "integrator")
+        self.position = integrator.GetOutputPort("position")
+        to_pose = self.add(MultibodyPositionToGeometryPose(plant), "position_to_pose")
+        self.builder.Connect(self.position, to_pose.get_input_port())
+        self.builder.Connect(to_pose.get_output_port(),
+                             self.world.scene_graph.get_source_pose_port(plant.get_source_id()))
+
+    def add_paper_schemas(self):
+        """Move-to-goal and avoid-static-obstacle (4.1, 4.2); noise and avoid-past
+        (2.3) when they have a gain, or the pilot may switch them on."""
+        s, c, robot, world = self.s, self.s.controller, self.robot, self.world
+        self.add_schema(MoveToGoal(
+            robot, s.goal, gain=c.move_to_goal.gain,
+            steer_gain=c.move_to_goal.steer_gain, tolerance=s.stop.goal_tolerance),
+            "move_to_goal", position=self.position)
+        if self.ext.standoff > 0:
+            self.add_schema(Standoff(robot, s.goal, gain=self.ext.standoff), "standoff",
+                            position=self.position)
+        if self.ext.unwind > 0:
+            self.add_schema(Unwind(robot, s.goal, gain=self.ext.unwind), "unwind",
+                            position=self.position)
+        a = c.avoid_obstacles
+        self.profile = RepulsionProfile(a.profile, gain=a.gain, influence=a.influence,
+                                        margin=a.margin)
+        self.add_schema(AvoidStaticObstacles(
+            robot, world.robot_geometries, world.obstacle_names, profile=self.profile,
+            steer_gain=a.steer_gain), "avoid_static_obstacle", query=self.query,
+            position=self.position)
+
+    def add_extension_schemas(self):
+        """Circulation, self-avoidance and joint-limit avoidance, beyond the paper,
+        then noise and avoid-past (paper 2.3) in the order their wrenches sum."""
+        s, robot, ext = self.s, self.robot, self.ext
+        proximity = self.out("avoid_static_obstacle", "proximity")
+        if ext.circulation > 0 or self.pilot_on:
+            self.add_schema(Circulation(
+                robot, s.goal, gain=ext.circulation, profile=self.profile,
+                steer_gain=s.controller.avoid_obstacles.steer_gain,
+                period=s.control_period,
+                sense_from_route=self.pilot_on and ext.circulation_sense == "route"),
+                "circulation", position=self.position, proximity=proximity)
+        if ext.avoid_self > 0:
+            self.add_schema(AvoidSelf(self.world.robot_geometries, gain=ext.avoid_self),
+                            "avoid_self", query=self.query, proximity=proximity)
+        if ext.joint_limits > 0:
+            self.add_schema(AvoidJointLimits(robot, gain=ext.joint_limits),
+                            "avoid_joint_limits", position=self.position)
+        c = s.controller
+        steer = c.move_to_goal.steer_gain
+        if c.noise.gain > 0 or self.pilot_on:
+            self.add_schema(Noise(robot, gain=c.noise.gain, persistence=1.0, seed=s.seed,
+                                  steer_gain=steer), "noise", position=self.position)
+        if c.avoid_past.gain > 0 or self.pilot_on:
+            self.add_schema(AvoidPast(robot, gain=c.avoid_past.gain, steer_gain=steer),
+                            "avoid_past", position=self.position)
+
+    def add_user_schema(self, schema: LeafSystem):
+        """A user's schema: inputs named `position` and/or `query`."""
+        sources = {"position": self.position, "query": self.query}
+        self.builder.AddSystem(schema)
+        for i in range(schema.num_input_ports()):
+            port = schema.get_input_port(i)
+            if port.get_name() not in sources:
+                raise ValueError(f"schema {schema.get_name()}: no source for input "
+                                 f"port '{port.get_name()}'; known: {sorted(sources)}")
+            self.builder.Connect(sources[port.get_name()], port)
+        self.schemas.append(schema)
+
+    def choose_damping(self) -> dict[str, PiecewiseLinear]:
+        """The scenario's damping; not given, the pilot's choice (paper 6), or 1.0
+        in every joint without a pilot (paper 4.4's constant, equal damping)."""
+        given = self.s.controller.damping
+        if self.pilot_on:
+            chosen, reason = _select_damping(given)
+            self.pilot_events.append(PilotEvent(0.0, "damping", reason))
+            if chosen is not None:
+                return chosen
+        return damping_functions(given or sc.DampingConfig())
+
+    def add_damping(self, damping: LeafSystem):
+        """Artificial damping, a function of the tip's distance to the goal (4.4)."""
+        self.add(damping, "artificial_damping",
+                 goal_distance=self.out("move_to_goal", "goal_distance"))
+
+    def add_pilot(self):
+        """The pilot (paper 6): plans the base's motion and switches the escapes."""
+        if not self.pilot_on:
+            return
+        s, robot = self.s, self.robot
+        waist = robot.q_upper[robot.q_index["waist"]] - JOINT_LIMIT_MARGIN
+        config = _pilot_settings(s.pilot)
+        room = max(s.room.size)
+
+        def navigator():
+            return Navigator(BaseMap(s.obstacles, 0.0, room), s.goal,
+                             comfort=config.route_clearance, waist_limit=waist)
+
+        def motion_plan():
+            return plan_base_motion(
+                BaseMap(s.obstacles, 0.0, room, top=config.timed_height), s.goal,
+                (s.start.base_x, s.start.base_y, s.start.steer),
+                margin=config.timed_margin, slack=timed_slack(config, s.goal[2]),
+                waist_limit=waist, turn_rate=config.timed_turn_rate)
+
+        pilot = self.add(Pilot(config, robot, s.goal, progress=s.stop.stuck_progress,
+                               navigator=navigator, motion_plan=motion_plan,
+                               waist_margin=JOINT_LIMIT_MARGIN), "pilot",
+                         goal_distance=self.out("move_to_goal", "goal_distance"),
+                         position=self.position)
+        pilot.initial_events.extend(self.pilot_events)
+        pilot.reset()
+        steer = s.controller.move_to_goal.steer_gain
+        self.add_schema(MoveToWaypoint(robot, steer_gain=steer), "move_to_waypoint",
+                        position=self.position, waypoint=pilot.GetOutputPort("waypoint"))
+        split = self.add(Demultiplexer(6), "escape_gains",
+                         u0=pilot.GetOutputPort("escape"))
+        targets = [("noise", "extra_gain"), ("avoid_past", "extra_gain"),
+                   ("move_to_goal", "gain_scale"), ("circulation", "circulation_scale"),
+                   ("avoid_static_obstacle", "repulsion_scale"), ("unwind", "unwind_scale")]
+        for i, (name, port) in enumerate(targets):
+            if name in self.systems:
+                self.builder.Connect(split.get_output_port(i),
+                                     self.systems[name].GetInputPort(port))
+        for name, port in (("circulation", "repulsion_scale"),
+                           ("avoid_self", "repulsion_scale"),
+                           ("avoid_joint_limits", "gain_scale")):
+            if name in self.systems:
+                self.builder.Connect(split.get_output_port(4),
+                                     self.systems[name].GetInputPort(port))
+        if self.ext.circulation_sense == "route":
+            self.builder.Connect(pilot.GetOutputPort("route_heading"),
+                                 self.systems["circulation"].GetInputPort("route_heading"))
+
+    def add_move_robot(self):
+        """MoveRobot sums the schemas' pseudo-wrenches into rates (eqs. 1-3)."""
+        move_robot = self.add(MoveRobot(self.robot, len(self.schemas)), "move_robot",
+                              position=self.position,
+                              damping=self.out("artificial_damping", "damping"))
+        for i, schema in enumerate(self.schemas):
+            self.builder.Connect(schema.GetOutputPort("wrenches"),
+                                 move_robot.GetInputPort(f"wrenches_{i}"))
+        self.rates = move_robot.GetOutputPort("rates")
+        self.base_force = move_robot.GetOutputPort("base_pseudo_forces")
+
+    def add_rate_chain(self):
+        """MoveRobot's rates through the extensions that reshape them, the speed
+        limits and the velocity damper, into the integrator."""
+        s, ext, robot, world = self.s, self.ext, self.robot, self.world
+        proximity = self.out("avoid_static_obstacle", "proximity")
+        if ext.sliding:
+            self.base_force = self.add(Sliding(
+                robot, world.robot_geometries,
+                slide_range=s.controller.avoid_obstacles.influence, margin=OBSTACLE_MARGIN),
+                "sliding", base_pseudo_forces=self.base_force,
+                proximity=proximity).GetOutputPort("base_pseudo_forces")
+        if ext.force_steering > 0:
+            self.rates = self.add(ForceSteering(
+                robot, gain=ext.force_steering, period=s.control_period),
+                "force_steering", position=self.position,
+                damping=self.out("artificial_damping", "damping"), rates=self.rates,
+                base_pseudo_forces=self.base_force).GetOutputPort("rates")
+        command = self.out("pilot", "base_command") if self.pilot_on else None
+        if command is not None:
+            self.rates = self.add(CommandedBase(), "commanded_base", rates=self.rates,
+                                  base_command=command).GetOutputPort("rates")
+        self.requested = self.rates
+        self.rates = self.add(SpeedLimits(robot), "speed_limits",
+                              rates=self.rates).GetOutputPort("rates")
+        self.limited = self.rates
+        if ext.velocity_damper > 0:
+            damper = self.add(VelocityDamper(
+                robot, world.robot_geometries, rate=ext.velocity_damper),
+                "velocity_damper", position=self.position, rates=self.rates,
+                proximity=proximity)
+            if command is not None:
+                self.builder.Connect(command, damper.GetInputPort("base_command"))
+            self.rates = damper.GetOutputPort("rates")
+        self.builder.Connect(self.rates, self.systems["integrator"].GetInputPort("rates"))
+
+    def add_monitor(self, monitor: LeafSystem):
+        """The run monitor logs every control step and decides when the run ends."""
+        inputs = dict(
+            position=self.position, rates=self.rates, requested_rates=self.requested,
+            limited_rates=self.limited, base_pseudo_forces=self.base_force,
+            damping=self.out("artificial_damping", "damping"),
+            tip_position=self.out("move_to_goal", "tip_position"),
+            goal_distance=self.out("move_to_goal", "goal_distance"),
+            proximity=self.out("avoid_static_obstacle", "proximity"), query=self.query)
+        if self.pilot_on:
+            inputs.update(pilot_failed=self.out("pilot", "failed"),
+                          base_command=self.out("pilot", "base_command"))
+        self.add(monitor, "run_monitor", **inputs)
+
+
+# The pilot's settings that are not the scenario's (the pilot's own constants).
+_PILOT_CONSTANTS = dict(
+    choose_damping=True, final_range=0.25, final_repulsion=0.1, max_routes=3,
+    max_unwinds=2, first_route="timed", timed_margin=0.05, timed_height=1.2,
+    timed_slack=0.05, timed_low_slack=0.15, timed_turn_rate=1.0, route_gain=1.0,
+    route_goal_scale=0.2, route_lookahead=1.0, route_clearance=0.35, route_progress=0.05,
+    route_min=0.3, escape_noise=1.0, escape_avoid_past=1.0, follow_after=4.0,
+    follow_goal_scale=0.3, follow_circulation=3.0)
+
+
+def _pilot_settings(p: sc.PilotConfig):
+    return types.SimpleNamespace(**_PILOT_CONSTANTS, **dataclasses.asdict(p))
+
+
+def _select_damping(given):
+    if given is not None:
+        return None, "scenario damping kept: given explicitly"
+    return fast_damping(), ("fast damping: the drive at its top speed, the arm "
+                            "reaching out as the base nears the goal")
