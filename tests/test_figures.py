@@ -12,6 +12,7 @@ from PIL import Image
 
 from mmdrake.core.robot import BASE_RADIUS
 from mmdrake.outputs import figures
+from mmdrake.outputs.figures import geometry
 from mmdrake.outputs.recording import make_meshcat
 from mmdrake.sim.builder import build_diagram
 from mmdrake.sim.config import load_scenario
@@ -100,7 +101,7 @@ def test_figures_are_deterministic(runs, tmp_path):
 
 def test_hull_is_the_convex_hull():
     square = np.array([[0, 0], [2, 0], [2, 2], [0, 2], [1, 1], [0.5, 1.5], [2, 1]])
-    hull = figures._hull(square)
+    hull = geometry.hull(square)
     assert sorted(map(tuple, hull.tolist())) == [(0, 0), (0, 2), (2, 0), (2, 2)]
 
 
@@ -109,7 +110,7 @@ def test_outlines_are_exact_projections(runs):
     circle seen from above, and to its 0.55 m side seen from the front."""
     result = runs["without"]
     built = result.built
-    robot_outlines, world = figures._outlines(built)
+    robot_outlines, world = geometry.outlines(built)
     assert world == []      # no obstacles; the floor is not drawn as a shape
     plant = built.plant
     context = plant.CreateDefaultContext()
@@ -119,11 +120,11 @@ def test_outlines_are_exact_projections(runs):
                 if o.body == built.robot.base_body and len(o.points)
                 and np.isclose(np.ptp(o.points[:, 2]), 0.55))
     pts = base.world_points(plant.EvalBodyPoseInWorld(context, plant.get_body(base.body)))
-    top = figures._hull(pts[:, :2])
+    top = geometry.hull(pts[:, :2])
     centre = q[[built.robot.q_index["base_x"], built.robot.q_index["base_y"]]]
     radii = np.linalg.norm(top - centre, axis=1)
     assert np.allclose(radii, BASE_RADIUS, atol=1e-6)
-    front = figures._hull(pts[:, [0, 2]])
+    front = geometry.hull(pts[:, [0, 2]])
     assert np.ptp(front[:, 0]) == pytest.approx(2 * BASE_RADIUS, abs=1e-3)
     assert np.ptp(front[:, 1]) == pytest.approx(0.55, abs=1e-9)
 
