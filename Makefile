@@ -3,7 +3,8 @@
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
-SCENARIO ?= scenarios/fig7_distance_damping.yaml
+# A shipped scenario's name (mmdrake run --list) or a scenario file.
+SCENARIO ?= fig7_distance_damping
 
 .PHONY: run test env lint
 

@@ -1,10 +1,12 @@
-"""The command line: help, a run, bad input, and no half-written output on failure."""
+"""The command line: help, a run, shipped scenarios by name, bad input, and no
+half-written output on failure."""
 
 from __future__ import annotations
 
 import io
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -17,14 +19,16 @@ from mmdrake.tools import cli
 ROOT = Path(__file__).resolve().parents[1]
 FIG4 = ROOT / "scenarios" / "fig4_no_obstacles.yaml"
 FIG5 = ROOT / "scenarios" / "fig5_one_obstacle.yaml"
+SHIPPED = {"fig4_no_obstacles", "fig5_one_obstacle", "fig6_two_obstacles",
+           "fig7_distance_damping", "pilot_pocket", "pilot_timed"}
 ALL_OUTPUTS = {"report.json", "recording.html", "top_view.png", "front_view.png",
                "damping.png", "time_plots.png", "diagram.svg"}
 
 
 def mmdrake(*args, cwd=None, timeout=120):
-    """Runs the installed command line in a subprocess (no terminal attached)."""
+    """Runs `python -m mmdrake` in a subprocess (no terminal attached)."""
     env = dict(os.environ, PYTHONWARNINGS="ignore")
-    return subprocess.run([sys.executable, "-m", "mmdrake.tools.cli", *map(str, args)],
+    return subprocess.run([sys.executable, "-m", "mmdrake", *map(str, args)],
                           cwd=cwd, capture_output=True, text=True, timeout=timeout,
                           env=env, stdin=subprocess.DEVNULL)
 
@@ -35,9 +39,10 @@ def _files(folder: Path) -> set[str]:
 
 @pytest.fixture(scope="session")
 def default_run(tmp_path_factory):
-    """`mmdrake run` with the defaults, in a fresh folder: outputs under out/<name>/."""
+    """`mmdrake run NAME` with the defaults, in a fresh folder: outputs under
+    out/<name>/ there."""
     cwd = tmp_path_factory.mktemp("cli_run")
-    proc = mmdrake("run", FIG5, "--duration", "3", cwd=cwd)
+    proc = mmdrake("run", "fig5_one_obstacle", "--duration", "3", cwd=cwd)
     return cwd, proc
 
 
@@ -105,6 +110,8 @@ def test_help_is_complete(capsys):
     for name in ALL_OUTPUTS:
         assert name in text
     assert "exit status" in text
+    assert "scenarios/" in text and "diagrams/" not in text
+    assert "mmdrake run fig7_distance_damping" in text and "--list" in text
 
 
 def test_version(capsys):
@@ -129,6 +136,11 @@ def test_version(capsys):
     (["run", str(FIG4), "--fps", "0"], 2, "--fps 0: must be a positive number"),
     (["run", str(FIG4), "--poses", "0"], 2, "--poses 0: must be at least 1"),
     (["run", str(FIG4), "--html", "a.html", "--no-html"], 2, "contradict each other"),
+    (["run"], 2, "name a scenario: a YAML file or a shipped scenario"),
+    (["run", "fig9"], 2, "fig9: no such file, nor a shipped scenario (shipped: "
+     "fig4_no_obstacles, fig5_one_obstacle,"),
+    (["run", "fig9.yaml"], 2, "fig9.yaml: no such file, nor a shipped scenario"),
+    (["run", "--list", "fig4_no_obstacles"], 2, "--list takes no scenario"),
     ([], 2, "required: COMMAND"),
     (["fly"], 2, "invalid choice: 'fly'"),
 ])
@@ -273,3 +285,34 @@ def test_progress_bar_only_on_a_terminal():
 
 def test_subcommand_hook_is_kept():
     assert cli._SUBCOMMAND_MODULES == ("mmdrake.tools.symbolic", "mmdrake.tools.bench")
+
+
+def test_list_names_each_shipped_scenario_and_its_description(capsys):
+    assert cli.main(["run", "--list"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert {line.split()[0] for line in lines} == SHIPPED
+    assert "fig4_no_obstacles      Cameron et al. 1993, figure 4: no obstacles" in lines[0]
+
+
+def test_shipped_scenario_by_name_with_or_without_yaml(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    for name in ("fig4_no_obstacles", "fig4_no_obstacles.yaml"):
+        assert cli.main(["run", name, "--duration", "1", "--no-html", "--no-figures",
+                         "--no-svg", "-q"]) == 0, capsys.readouterr().err
+        assert _files(tmp_path / "out" / "fig4_no_obstacles") == {"report.json"}
+        shutil.rmtree(tmp_path / "out")
+
+
+def test_a_path_wins_over_a_shipped_name(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    local = FIG4.read_text().replace("name: fig4_no_obstacles", "name: my_fig4")
+    Path("fig4_no_obstacles.yaml").write_text(local)
+    assert cli.main(["run", "fig4_no_obstacles.yaml", "--duration", "1", "--no-html",
+                     "--no-figures", "--no-svg", "-q"]) == 0, capsys.readouterr().err
+    assert _files(tmp_path / "out") == {"report.json"}
+    assert (tmp_path / "out" / "my_fig4" / "report.json").is_file()
+
+
+def test_python_dash_m_is_the_command(tmp_path):
+    proc = mmdrake("--version", cwd=tmp_path)
+    assert proc.returncode == 0 and proc.stdout.startswith("mmdrake ")

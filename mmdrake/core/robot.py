@@ -76,9 +76,11 @@ SELF_PAIRS = (
 
 
 def models_dir() -> Path:
-    """The folder holding `package.xml` and the model files."""
+    """The package's folder of `package.xml` and the model files, or $MMDRAKE_MODELS."""
+    from mmdrake.resources import package_folder
+
     env = os.environ.get("MMDRAKE_MODELS")
-    return Path(env) if env else Path(__file__).resolve().parents[1] / "models"
+    return Path(env) if env else package_folder("models")
 
 
 def make_parser(plant: MultibodyPlant) -> Parser:

@@ -1,9 +1,10 @@
 """The command line: `mmdrake run`, and `symbolic` / `bench` where those modules exist.
 
-`mmdrake run SCENARIO` simulates one scenario file and writes, by default under
-`out/<scenario name>/`: the JSON report, an HTML recording (headless Meshcat, plays
-offline in any browser), the paper-style figures as PNG and the system diagram as
-SVG. Every output is written to a temporary file and renamed only when the whole
+`mmdrake run SCENARIO` simulates one scenario, a file or the name of one shipped with
+the package (`mmdrake run --list`), and writes, by default under `out/<scenario
+name>/` in the current folder: the JSON report, an HTML recording (headless Meshcat,
+plays offline in any browser), the paper-style figures as PNG and the system diagram
+as SVG. Every output is written to a temporary file and renamed only when the whole
 set is ready, so a run that fails or is interrupted leaves no file half-written
 (and the previous run's files untouched).
 """
@@ -231,9 +232,39 @@ def _write_outputs(paths: dict[str, Path], result, html: str | None, args,
     return written
 
 
+def _scenario_file(text: str) -> Path:
+    """The file a scenario argument names: a path (which wins) or a shipped name."""
+    from mmdrake.resources import find_scenario, shipped_scenarios
+
+    path = find_scenario(text)
+    if path is None:
+        names = ", ".join(shipped_scenarios())
+        raise UsageError(f"{text}: no such file, nor a shipped scenario "
+                         f"(shipped: {names})")
+    return path
+
+
+def _list_scenarios() -> int:
+    """Prints each shipped scenario's name and the first line of its description."""
+    from mmdrake.resources import description, shipped_scenarios
+
+    shipped = shipped_scenarios()
+    width = max(map(len, shipped), default=0) + 2
+    for name, path in shipped.items():
+        print(f"{name:<{width}}{description(path)}".rstrip())
+    return EXIT_OK
+
+
 def _run(args) -> int:
     from mmdrake.sim.config import load_scenario
 
+    if args.list:
+        if args.scenario is not None:
+            raise UsageError(f"--list takes no scenario (got {args.scenario})")
+        return _list_scenarios()
+    if args.scenario is None:
+        raise UsageError("name a scenario: a YAML file or a shipped scenario "
+                         "(mmdrake run --list names them)")
     if args.fps is not None and not (math.isfinite(args.fps) and args.fps > 0):
         raise UsageError(f"--fps {args.fps:g}: must be a positive number")
     if args.poses < 1:
@@ -241,8 +272,9 @@ def _run(args) -> int:
     for kind in ("html", "figures", "svg"):
         if getattr(args, kind) and getattr(args, f"no_{kind}"):
             raise UsageError(f"--{kind} and --no-{kind} contradict each other")
-    source = str(args.scenario)
-    scenario = load_scenario(args.scenario)
+    path = _scenario_file(args.scenario)
+    source = str(path)
+    scenario = load_scenario(path)
     scenario = _apply_overrides(scenario, args, source)
     paths = _output_paths(args, scenario.name)
 
@@ -307,21 +339,29 @@ def _finite_float(text: str) -> float:
 
 def add_run_parser(sub) -> argparse.ArgumentParser:
     run = sub.add_parser(
-        "run", help="run a scenario file; write its report, recording and figures",
+        "run", help="run a scenario; write its report, recording and figures",
         description=_wrap(
-            "Simulate one scenario file (see scenarios/) until the end effector reaches "
-            "the goal, the robot is stuck, or the duration ends; then write its "
-            "report, an HTML recording, the paper-style figures and the system "
-            "diagram. A progress bar is shown on an interactive terminal; at the end "
-            "a short summary names the status, the time to goal, the minimum "
-            "clearance and where the files are."),
+            "Simulate one scenario until the end effector reaches the goal, the robot "
+            "is stuck, or the duration ends; then write its report, an HTML "
+            "recording, the paper-style figures and the system diagram. A progress "
+            "bar is shown on an interactive terminal; at the end a short summary "
+            "names the status, the time to goal, the minimum clearance and where the "
+            "files are. The scenario is a YAML file or the name of one shipped with "
+            "mmdrake (the files of scenarios/: the paper's runs and the pilot's; "
+            "--list names them); a file of that name in the current folder wins. "
+            "Outputs go under out/ in the current folder."),
         epilog=_OUTPUTS + "\n\nexamples:\n"
-               "  mmdrake run scenarios/fig7_distance_damping.yaml\n"
-               "  mmdrake run scenarios/fig5_one_obstacle.yaml --out /tmp/fig5 --no-html\n"
+               "  mmdrake run --list\n"
+               "  mmdrake run fig7_distance_damping\n"
+               "  mmdrake run fig5_one_obstacle --out /tmp/fig5 --no-html\n"
                "  mmdrake run scenarios/fig4_no_obstacles.yaml --goal 3.5 1.0 0.6 "
                "--duration 12",
         formatter_class=_Formatter)
-    run.add_argument("scenario", help="a scenario YAML file (see scenarios/)")
+    run.add_argument("scenario", nargs="?", metavar="SCENARIO",
+                     help="a scenario YAML file, or the name of a shipped one "
+                          "(see scenarios/ and --list)")
+    run.add_argument("--list", action="store_true",
+                     help="list the shipped scenarios (name and description) and exit")
     where = run.add_argument_group("where outputs go")
     where.add_argument("-o", "--out", metavar="DIR",
                        help="output folder (default out/<scenario name>)")
@@ -366,9 +406,10 @@ def build_parser() -> argparse.ArgumentParser:
             "Reactive control for mobile manipulation (Cameron, MacKenzie, Ward, Arkin "
             "and Book, 1993) in Drake: motor schemas, pseudo-wrenches, Jacobians and "
             "artificial damping drive a synchro-drive base with a 5-DOF arm. "
-            "Scenarios are YAML files (see scenarios/)."),
+            "Scenarios are YAML files (see scenarios/); the ones shipped with mmdrake "
+            "also run by name (mmdrake run --list)."),
         epilog="Run 'mmdrake COMMAND --help' for a command's options.\n"
-               "example: mmdrake run scenarios/fig7_distance_damping.yaml",
+               "example: mmdrake run fig7_distance_damping",
         formatter_class=_Formatter)
     parser.add_argument("--version", action="version", version=f"mmdrake {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True,
