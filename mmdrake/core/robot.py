@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -76,11 +77,18 @@ SELF_PAIRS = (
 
 
 def models_dir() -> Path:
-    """The package's folder of `package.xml` and the model files, or $MMDRAKE_MODELS."""
-    from mmdrake.resources import package_folder
+    """The package's folder of `package.xml` and the model files, or $MMDRAKE_MODELS.
 
+    Found through importlib.resources, so a clone, an editable install and an
+    installed wheel read the same files."""
     env = os.environ.get("MMDRAKE_MODELS")
-    return Path(env) if env else package_folder("models")
+    if env:
+        return Path(env)
+    folder = resources.files("mmdrake") / "models"
+    if not isinstance(folder, Path):
+        raise RuntimeError(f"mmdrake/models: the package is not installed as files "
+                           f"({folder}); install it unzipped")
+    return folder
 
 
 def make_parser(plant: MultibodyPlant) -> Parser:

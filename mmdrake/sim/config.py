@@ -57,7 +57,7 @@ class Cylinder:
 class Obstacle:
     """A static obstacle, registered in SceneGraph for signed-distance queries."""
 
-    name: str = ""  # unique; the reports use it (default obstacle_<i>)
+    name: str = ""  # unique, the reports use it (default obstacle_<i>)
     shape: typing.Union[Box, Cylinder, Sphere] = field(default_factory=Box)  # `!Box {size}`, `!Cylinder {radius, length}` or `!Sphere {radius}`
     position: list[float] = _vec(0.0, 0.0, 0.5)  # m; the shape's centre, world frame
     color: list[float] = _vec(0.60, 0.42, 0.28, 1.0)  # RGBA in [0, 1]
@@ -67,14 +67,14 @@ class Obstacle:
 class Start:
     """The start configuration, by joint: all arm angles zero is the arm straight up."""
 
-    base_x: float = 0.8  # m; the base's position (the room's upper left)
-    base_y: float = 4.2  # m
+    base_x: float = 0.8  # m; the base's position (the default: the room's upper left)
+    base_y: float = 4.2  # m; (base_x, base_y) is the base's centre
     steer: float = 0.0  # rad; the wheels' direction (0 along +x)
-    waist: float = 0.0  # rad
-    shoulder: float = 0.0  # rad
-    elbow: float = 0.0  # rad
-    wrist_tilt: float = 0.0  # rad
-    wrist_twist: float = 0.0  # rad
+    waist: float = 0.0  # rad; the arm's turn on the base
+    shoulder: float = 0.0  # rad; the upper arm's tilt (0: straight up)
+    elbow: float = 0.0  # rad; the lower arm's bend
+    wrist_tilt: float = 0.0  # rad; the gripper's bend
+    wrist_twist: float = 0.0  # rad; the gripper's twist
 
 
 @dataclasses.dataclass
@@ -143,7 +143,7 @@ class ControllerConfig:
     avoid_obstacles: AvoidObstaclesConfig = field(default_factory=AvoidObstaclesConfig)  # 4.2
     noise: NoiseConfig = field(default_factory=NoiseConfig)  # 2.3
     avoid_past: AvoidPastConfig = field(default_factory=AvoidPastConfig)  # 2.3
-    damping: typing.Optional[DampingConfig] = None  # per rate; not given: the pilot picks it, or 1.0 without a pilot
+    damping: typing.Optional[DampingConfig] = None  # one function per rate (figure 2); not given: the pilot picks it (paper 6), or 1.0 in every joint without a pilot
 
 
 @dataclasses.dataclass
@@ -199,7 +199,7 @@ class Scenario:
 
     name: str = ""  # the run's name, its output folder (default: the file's name)
     description: str = ""  # free text
-    method: str = "default"  # `paper`: the paper's core alone; `default`: with extensions and pilot
+    method: str = "default"  # `paper`: the paper's core alone, `default`: with the extensions and the pilot
     start: Start = field(default_factory=Start)  # the start configuration
     goal: list[float] = _vec(4.2, 0.8, 0.5)  # m; where the gripper tip must go, world frame
     obstacles: list[Obstacle] = field(default_factory=list)  # static obstacles

@@ -14,6 +14,7 @@ from pydrake.systems.framework import EventStatus
 
 from mmdrake.core.robot import DRIVE_SPEED_LIMIT, RATES
 from mmdrake.sim import config as sc
+from mmdrake.sim import recording
 from mmdrake.sim.builder import MobileManipulatorDiagram, build_diagram
 
 # MoveRobot's `drive_speeds` stages, in order: what each drop between them is.
@@ -22,12 +23,14 @@ SPEED_STAGES = ("force", "wheels", "limits", "damper")
 
 @dataclasses.dataclass
 class RunResult:
-    """A finished run: its status, report and logged trajectory."""
+    """A finished run: its status, report, logged trajectory and, when recorded,
+    the HTML of its Meshcat recording."""
 
     built: MobileManipulatorDiagram
     status: str
     report: dict
     trajectory: dict
+    html: str | None = None
 
 
 def simulate(built: MobileManipulatorDiagram, *,
@@ -63,12 +66,23 @@ def simulate(built: MobileManipulatorDiagram, *,
     return RunResult(built=built, status=status, report=report, trajectory=traj)
 
 
-def run_scenario(scenario: sc.Scenario, *, meshcat=None, progress=None,
-                 source: str = "<scenario>", extra_schemas=()) -> RunResult:
-    """Builds and simulates one scenario."""
+def run_scenario(scenario: sc.Scenario, *, record: bool = False, fps: float | None = None,
+                 progress=None, source: str = "<scenario>",
+                 extra_schemas=()) -> RunResult:
+    """The session: builds the diagram, records it when asked (headless Meshcat,
+    `fps` frames a second), simulates it and reports. The command line, the
+    benchmark and the examples all run scenarios through here."""
+    meshcat = recording.make_meshcat() if record else None
     built = build_diagram(scenario, meshcat=meshcat, source=source,
                           extra_schemas=extra_schemas)
-    return simulate(built, progress=progress)
+    recorder = None
+    if meshcat is not None:
+        recorder = recording.Recorder(built, fps or recording.DEFAULT_FPS)
+        recorder.start()
+    result = simulate(built, progress=progress)
+    if recorder is not None:
+        result.html = recorder.finish(result)
+    return result
 
 
 def _finite_or_none(x):

@@ -190,8 +190,8 @@ def _size(path: Path) -> str:
     return f"{n / 1e6:.1f} MB" if n >= 1e6 else f"{max(1, round(n / 1e3))} kB"
 
 
-def _write_outputs(paths: dict[str, Path], result, html: str | None, args,
-                   progress: Progress, warnings: list[str]) -> dict[str, Path]:
+def _write_outputs(paths: dict[str, Path], result, args, progress: Progress,
+                   warnings: list[str]) -> dict[str, Path]:
     """Writes every output to a temporary file, then renames them all at once.
 
     Any failure removes every temporary file: either the whole set is replaced
@@ -209,8 +209,8 @@ def _write_outputs(paths: dict[str, Path], result, html: str | None, args,
         temp_report = temp("report")
         temp_report.write_text(json.dumps(result.report, indent=2) + "\n")
         written["report"] = paths["report"]
-        if "html" in paths and html is not None:
-            temp("html").write_text(html)
+        if "html" in paths and result.html is not None:
+            temp("html").write_text(result.html)
             written["html"] = paths["html"]
         for name in figures.FIGURES:
             if name in paths:
@@ -278,25 +278,15 @@ def _run(args) -> int:
     scenario = _apply_overrides(scenario, args, source)
     paths = _output_paths(args, scenario.name)
 
-    from mmdrake.sim.builder import build_diagram
-    from mmdrake.sim.session import simulate, summary_line
+    from mmdrake.sim.session import run_scenario, summary_line
 
     progress = Progress(scenario.name, enabled=False if args.quiet else None)
-    recorder = None
-    meshcat = None
-    if "html" in paths:
-        from mmdrake.outputs.recording import DEFAULT_FPS, Recorder, make_meshcat
-        meshcat = make_meshcat()
-    built = build_diagram(scenario, meshcat=meshcat, source=source)
-    if meshcat is not None:
-        recorder = Recorder(built, args.fps or DEFAULT_FPS)
-        recorder.start()
     try:
-        result = simulate(built, progress=progress)
+        result = run_scenario(scenario, record="html" in paths, fps=args.fps,
+                              progress=progress, source=source)
         progress.note("writing outputs")
-        html = recorder.finish(result) if recorder is not None else None
         warnings: list[str] = []
-        written = _write_outputs(paths, result, html, args, progress, warnings)
+        written = _write_outputs(paths, result, args, progress, warnings)
     finally:
         progress.clear()
     if not args.quiet:

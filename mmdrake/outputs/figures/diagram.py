@@ -10,7 +10,14 @@ from pathlib import Path
 from mmdrake.outputs.files import write_text
 
 _ORDER = ("integrator", "position_to_pose", "scene_graph", "move_to_goal",
-          "avoid_static_obstacle", "artificial_damping", "move_robot", "run_monitor")
+          "avoid_static_obstacle", "artificial_damping", "move_robot", "sliding",
+          "force_steering", "commanded_base", "speed_limits", "velocity_damper",
+          "run_monitor")
+# The layers the systems come from, drawn as clusters: the paper's motor schemas,
+# the extensions beyond it, the pilot (paper 6).
+_CLUSTERS = (("mmdrake.core.", "motor schemas (the paper)", "#4a8a3f"),
+             ("mmdrake.extensions.", "extensions (beyond the paper)", "#8a5a3f"),
+             ("mmdrake.pilot.", "pilot (paper 6)", "#5a3f8a"))
 _FILL = {"integrator": "#fde7c8", "position_to_pose": "#e4e4e4", "scene_graph": "#e4e4e4",
          "move_to_goal": "#d6ecd2", "avoid_static_obstacle": "#d6ecd2",
          "artificial_damping": "#dde6f6", "move_robot": "#f9d7d7", "run_monitor": "#efefef"}
@@ -56,26 +63,50 @@ def diagram_dot(built) -> str:
              f'feedback edge (rates into the integrator); the MultibodyPlant is the '
              f'kinematic model inside position_to_pose</font>>; labelloc=t; '
              f'fontname="Helvetica"; fontsize=13;']
+    lines += _clusters(built, systems, ids)
+    lines += _edges(diagram, ids, rank)
+    lines.append("}")
+    return "\n".join(lines) + "\n"
+
+
+def _clusters(built, systems, ids) -> list[str]:
+    """The schemas and extensions in clusters by layer; the rest filled by role."""
     schema_ids = {id(s) for s in built.schemas}
-    lines.append('  subgraph cluster_schemas { label="motor schemas"; '
-                 'style="rounded,dashed"; color="#4a8a3f"; fontsize=10;')
+    lines, placed = [], set()
+    for prefix, label, color in _CLUSTERS:
+        members = [s for s in systems if type(s).__module__.startswith(prefix)
+                   and (id(s) in schema_ids or prefix != "mmdrake.core.")]
+        if not members:
+            continue
+        lines.append(f'  subgraph cluster_{prefix.split(".")[1]} {{ label="{label}"; '
+                     f'style="rounded,dashed"; color="{color}"; fontsize=10;')
+        lines += [f'    {ids[id(s)]} [label={_node_label(s)}];' for s in members]
+        lines.append("  }")
+        placed |= {id(s) for s in members}
     for s in systems:
-        if id(s) in schema_ids:
-            lines.append(f'    {ids[id(s)]} [label={_node_label(s)}];')
-    lines.append("  }")
-    for s in systems:
-        if id(s) in schema_ids:
+        if id(s) in placed or id(s) in schema_ids:
             continue
         fill = _FILL.get(s.get_name(), "#f4f0ff")
         lines.append(f'  {ids[id(s)]} [label={_node_label(s)}, style=filled, '
                      f'fillcolor="{fill}"];')
-    for (dst, in_index), (src, out_index) in diagram.connection_map().items():
+    user = [s for s in systems if id(s) in schema_ids and id(s) not in placed]
+    lines += [f'  {ids[id(s)]} [label={_node_label(s)}];' for s in user]
+    return lines
+
+
+def _edges(diagram, ids, rank) -> list[str]:
+    """Every port connection, in a fixed order (the SVG is the same every run)."""
+    order = {key: k for k, key in enumerate(ids)}
+    edges = sorted(diagram.connection_map().items(),
+                   key=lambda e: (order[id(e[1][0])], int(e[1][1]), order[id(e[0][0])],
+                                  int(e[0][1])))
+    lines = []
+    for (dst, in_index), (src, out_index) in edges:
         back = rank.get(src.get_name(), 0) > rank.get(dst.get_name(), 99)
         attrs = ' [constraint=false, color="#b03030", penwidth=1.4]' if back else ""
         lines.append(f'  {ids[id(src)]}:o{int(out_index)}:e -> '
                      f'{ids[id(dst)]}:i{int(in_index)}:w{attrs};')
-    lines.append("}")
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 def dot_available() -> bool:

@@ -1,4 +1,4 @@
-"""HTML recordings of a run: Drake's Meshcat, headless, saved as one offline file.
+"""HTML recordings of a run: Drake's Meshcat, headless, as one offline file.
 
 Meshcat runs with no browser attached, bound to localhost on a free port. The
 diagram's MeshcatVisualizer publishes poses as the simulation goes; with
@@ -13,13 +13,10 @@ from __future__ import annotations
 
 import contextlib
 import logging
-from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatParams, Rgba, Sphere
 from pydrake.math import RigidTransform
-
-from mmdrake.outputs.files import write_text
 
 DEFAULT_FPS = 30.0
 GOAL_RGBA = Rgba(0.10, 0.70, 0.25, 0.85)
@@ -145,28 +142,3 @@ def add_pilot_events(meshcat: Meshcat, built, events) -> None:
         for name in PILOT_LAMPS:
             meshcat.SetProperty(f"/pilot/{name}", "visible", name == state,
                                 float(event["time"]))
-
-
-def write_html(path: str | Path, html: str) -> Path:
-    """Writes the recording atomically (temp file, then rename)."""
-    return write_text(path, html)
-
-
-def record(scenario, path: str | Path | None = None, *, fps: float = DEFAULT_FPS,
-           progress=None, source: str = "<scenario>", extra_schemas=()):
-    """Builds, simulates and records one scenario; returns (RunResult, html).
-
-    Writes the HTML to `path` when given.
-    """
-    from mmdrake.sim.builder import build_diagram
-    from mmdrake.sim.session import simulate
-
-    built = build_diagram(scenario, meshcat=make_meshcat(), source=source,
-                          extra_schemas=extra_schemas)
-    recorder = Recorder(built, fps)
-    recorder.start()
-    result = simulate(built, progress=progress)
-    html = recorder.finish(result)
-    if path is not None:
-        write_html(path, html)
-    return result, html
