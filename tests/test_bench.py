@@ -7,7 +7,11 @@ import json
 
 import pytest
 
-from mmdrake.tools import bench
+from mmdrake.tools.bench import cli as bench_cli
+from mmdrake.tools.bench import suite, summary
+from mmdrake.tools.bench.common import BenchError
+from mmdrake.tools.bench.report import _envelope_section
+from mmdrake.tools.bench.step_cost import step_cost
 from mmdrake.tools.cli import main
 
 SEEDS = range(3)
@@ -17,12 +21,12 @@ VARIANTS = {"default": {}, "short": {"duration": 1.0}}
 
 @pytest.fixture(scope="module")
 def serial():
-    return bench.run_suite(SEEDS, KS, ("mixed", "floor"), VARIANTS, workers=1)
+    return suite.run_suite(SEEDS, KS, ("mixed", "floor"), VARIANTS, workers=1)
 
 
 def test_suite_order_variants_and_k0_shared(serial):
     keys = [(o["variant"], o["family"], o["k"], o["seed"]) for o in serial]
-    assert keys == [t.key() for t in bench.make_tasks(SEEDS, KS, ("mixed", "floor"),
+    assert keys == [t.key() for t in suite.make_tasks(SEEDS, KS, ("mixed", "floor"),
                                                       VARIANTS)]
     by = {(o["variant"], o["family"], o["k"], o["seed"]): o for o in serial}
     for s in SEEDS:
@@ -37,35 +41,36 @@ def test_suite_order_variants_and_k0_shared(serial):
 
 
 def test_parallel_runs_match_serial_scene_for_scene(serial):
-    parallel = bench.run_suite(SEEDS, KS, ("mixed", "floor"), VARIANTS, workers=2)
-    assert bench.comparable(parallel) == bench.comparable(serial)
+    parallel = suite.run_suite(SEEDS, KS, ("mixed", "floor"), VARIANTS, workers=2)
+    assert suite.comparable(parallel) == suite.comparable(serial)
 
 
 def test_dask_cluster_matches_serial(serial):
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
-        out = bench.run_suite(SEEDS, KS, ("mixed", "floor"), VARIANTS,
+        out = suite.run_suite(SEEDS, KS, ("mixed", "floor"), VARIANTS,
                               scheduler=cluster.scheduler_address)
-    assert bench.comparable(out) == bench.comparable(serial)
+    assert suite.comparable(out) == suite.comparable(serial)
 
 
 def test_classify_and_summarize():
-    assert bench.classify("reached", False) is None
-    assert bench.classify("stuck", True) == "stuck"
-    assert bench.classify("stuck", False) == "unreachable"
-    assert bench.classify("timeout", True) == "timeout"
+    assert suite.classify("reached", False) is None
+    assert suite.classify("stuck", True) == "stuck"
+    assert suite.classify("stuck", False) == "unreachable"
+    assert suite.classify("timeout", True) == "timeout"
 
     def run(status, reachable=True, clearance=0.2, ratio=None, self_clearance=0.05):
         return {"variant": "v", "family": "mixed", "k": 3, "status": status,
                 "reachable": reachable, "self_contact": self_clearance < 0,
                 "min_self_clearance": self_clearance,
-                "failure": bench.classify(status, reachable), "collided": clearance < 0,
+                "failure": suite.classify(status, reachable), "collided": clearance < 0,
                 "ratio": ratio, "min_clearance": clearance, "wall_time": 0.1}
 
-    rows = bench.summarize([run("reached", ratio=2.0, self_clearance=-0.002),
-                            run("reached", ratio=4.0, clearance=-0.01),
-                            run("stuck"), run("timeout"), run("stuck", reachable=False)])
+    rows = summary.summarize([run("reached", ratio=2.0, self_clearance=-0.002),
+                              run("reached", ratio=4.0, clearance=-0.01),
+                              run("stuck"), run("timeout"),
+                              run("stuck", reachable=False)])
     (r,) = rows
     assert (r["scenes"], r["reached"], r["collisions"], r["stuck"], r["timeout"],
             r["unreachable"]) == (5, 2, 1, 1, 1, 1)
@@ -87,13 +92,13 @@ def test_envelope_takes_the_fastest_variant_per_scene():
                 run("a", 3, ratio=1.0, reachable=False), run("b", 3, ratio=1.0,
                                                              reachable=False),
                 run("a", 4, ratio=3.0), run("b", 4, ratio=3.0)]
-    (row,) = bench.envelope(outcomes)
+    (row,) = summary.envelope(outcomes)
     # Scene 3 is unreachable and left out; scene 2 is reached by neither.
     assert (row["reachable_scenes"], row["reached"]) == (4, 3)
     assert row["median_time_ratio"] == 2.0  # of 1.2, 2.0 and 3.0
     assert row["fastest"] == {"a": 2, "b": 1}  # the tie on scene 4 goes to a
-    assert bench.envelope([o for o in outcomes if o["variant"] == "a"]) == []
-    assert "| floor | 3 | 4 | 3 | 2.00 | a 2, b 1 |" in bench._envelope_section([row])
+    assert summary.envelope([o for o in outcomes if o["variant"] == "a"]) == []
+    assert "| floor | 3 | 4 | 3 | 2.00 | a 2, b 1 |" in _envelope_section([row])
 
 
 def test_bench_quick_cli_end_to_end(tmp_path, capsys):
@@ -121,6 +126,15 @@ def test_bench_quick_cli_end_to_end(tmp_path, capsys):
     for o in report["suite"]["outcomes"]:
         assert (o["failure"] is None) == (o["status"] == "reached")
     assert {t["target"] for t in report["targets"]} and "target:" in printed
+
+
+def test_the_report_goes_to_out_bench_by_default(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["bench", "--only", "suite", "--scenes", "1", "--k", "0",
+                 "--workers", "1"]) == 0
+    assert "out/bench/REPORT.md" in capsys.readouterr().out
+    assert sorted(p.name for p in (tmp_path / "out" / "bench").iterdir()) == [
+        "REPORT.md", "report.json"]
 
 
 def test_write_scene_cli(tmp_path, capsys):
@@ -157,7 +171,7 @@ def test_bad_numbers_rejected_by_the_parser(argv, capsys):
 
 
 def test_unreachable_scheduler_is_one_line(capsys, tmp_path, monkeypatch):
-    monkeypatch.setattr(bench, "CONNECT_TIMEOUT", "1s")
+    monkeypatch.setattr(suite, "CONNECT_TIMEOUT", "1s")
     code = main(["bench", "--only", "suite", "--scenes", "1", "--k", "0",
                  "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path)])
     err = capsys.readouterr().err
@@ -170,16 +184,16 @@ def test_a_crashed_run_is_one_bench_error():
 
     future = cf.Future()
     future.set_exception(MemoryError("worker ran out of memory\nsecond line"))
-    task = bench.SceneTask(4, 3, "floor", "paper")
-    with pytest.raises(bench.BenchError, match=r"scene_floor_s4_k3 \(paper\) failed on "
+    task = suite.SceneTask(4, 3, "floor", "paper")
+    with pytest.raises(BenchError, match=r"scene_floor_s4_k3 \(paper\) failed on "
                        r"here: MemoryError: worker ran out of memory$"):
-        bench._result(future, task, "here")
+        suite._result(future, task, "here")
 
 
 def test_step_cost_runs_each_variant_on_the_same_layout():
     # A 10 cm influence radius leaves the near obstacle (12 cm from the base) out of
     # range: the query returns nothing and the step applies no repulsion.
-    rows = bench.step_cost((1,), rounds=1, batch=5, variants={
+    rows = step_cost((1,), rounds=1, batch=5, variants={
         "default": {}, "short": {"controller": {"avoid_obstacles": {"influence": 0.1,
                                                                     "margin": 0.02}}}})
     by = {r["variant"]: r for r in rows}
@@ -195,30 +209,30 @@ def test_time_breakdown_adds_up_to_the_time_ratio(serial):
     reached = [o for o in serial if o["status"] == "reached" and o["breakdown"]]
     assert len(reached) >= 6
     for o in reached:
-        terms = [o["breakdown"][key] for key, _ in bench.BREAKDOWN]
+        terms = [o["breakdown"][key] for key, _ in suite.BREAKDOWN]
         assert min(terms) >= 0.0
         assert o["path_ratio"] + sum(terms) == pytest.approx(o["ratio"], rel=1e-3)
     # With no obstacle, the base drives at top speed most of the way (the pilot's
     # timed motion may first turn the wheels in place: up to 1.2 s without driving).
     assert min(o["path_ratio"] / o["ratio"] for o in reached if o["k"] == 0) > 0.7
-    row = bench.summarize(reached)[0]["breakdown"]
-    assert row["path"] + sum(row[key] for key, _ in bench.BREAKDOWN) == pytest.approx(
+    row = summary.summarize(reached)[0]["breakdown"]
+    assert row["path"] + sum(row[key] for key, _ in suite.BREAKDOWN) == pytest.approx(
         row["ratio"], rel=1e-3)
 
 
 def test_time_breakdown_terms_are_the_run_reports_stages():
     from mmdrake.sim.session import SPEED_STAGES
 
-    assert tuple(key for key, _ in bench.BREAKDOWN) == SPEED_STAGES
+    assert tuple(key for key, _ in suite.BREAKDOWN) == SPEED_STAGES
 
 
 def test_time_breakdown_needs_a_time_to_goal():
     split = {"top_speed": 1.0, "force": 0.1, "wheels": 0.2, "limits": 0.0, "damper": 0.3}
-    assert bench.time_breakdown({"time_to_goal": None, "drive_time_split_s": split},
+    assert suite.time_breakdown({"time_to_goal": None, "drive_time_split_s": split},
                                 1.0) is None
-    assert bench.time_breakdown({"time_to_goal": 1.6, "drive_time_split_s": split},
+    assert suite.time_breakdown({"time_to_goal": 1.6, "drive_time_split_s": split},
                                 0.0) is None
-    assert bench.time_breakdown({"time_to_goal": 1.6, "drive_time_split_s": split},
+    assert suite.time_breakdown({"time_to_goal": 1.6, "drive_time_split_s": split},
                                 2.0) == {"force": 0.05, "wheels": 0.1, "limits": 0.0,
                                          "damper": 0.15}
 
@@ -228,10 +242,9 @@ def test_a_long_inline_variant_is_yaml_not_a_file_name():
     gains = ", ".join(f"{j}: {{values: [0.3]}}" for j in (
         "steer", "drive", "waist", "shoulder", "elbow", "wrist_tilt", "wrist_twist"))
     text = (f"long={{controller: {{avoid_obstacles: {{gain: 0.5, influence: 0.35, "
-            f"circulation: 1.0, margin: 0.05}}, "
-            f"damping: {{{gains}}}}}}}")
+            f"margin: 0.05}}, damping: {{{gains}}}}}}}")
     assert len(text.partition("=")[2]) > 255
-    name, overrides = bench._parse_variant(text)
+    name, overrides = bench_cli._parse_variant(text)
     assert name == "long"
     assert overrides["controller"]["avoid_obstacles"]["influence"] == 0.35
     assert overrides["controller"]["damping"]["elbow"] == {"values": [0.3]}

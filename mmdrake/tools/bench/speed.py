@@ -1,0 +1,100 @@
+"""Real-time factors of the paper runs: each paper scenario without and with the HTML
+recording (`mmdrake.outputs.recording`)."""
+
+from __future__ import annotations
+
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
+
+
+def paper_scenarios() -> list[Path]:
+    """The paper's figure scenarios (fig*.yaml), in name order."""
+    return sorted(SCENARIOS.glob("fig*.yaml"))
+
+
+def _recorded(built) -> tuple:
+    """Simulates `built` while recording it; returns the result, the export time (s)
+    and the size of the HTML file (bytes)."""
+    from mmdrake.outputs import recording
+    from mmdrake.sim.session import simulate
+
+    recorder = recording.Recorder(built)
+    recorder.start()
+    result = simulate(built)
+    t0 = time.perf_counter()
+    html = recorder.finish(result)
+    with tempfile.TemporaryDirectory(prefix="mmdrake_bench_") as folder:
+        path = recording.write_html(Path(folder) / "recording.html", html)
+        size = path.stat().st_size
+    return result, time.perf_counter() - t0, size
+
+
+def _simulate_once(path: Path, record: bool) -> dict:
+    """One run of the scenario at `path`: its wall time, with the recording's export
+    when `record`."""
+    from mmdrake.sim.builder import build_diagram
+    from mmdrake.sim.config import load_scenario
+    from mmdrake.sim.session import simulate
+
+    s = load_scenario(path)
+    out = {"scenario": s.name, "recording": record}
+    if not record:
+        built = build_diagram(s, source=str(path))
+        result = simulate(built)
+        out.update(wall_s=result.report["wall_time"], total_s=result.report["wall_time"])
+    else:
+        from mmdrake.outputs import recording
+
+        built = build_diagram(s, meshcat=recording.make_meshcat(), source=str(path))
+        result, export, size = _recorded(built)
+        out.update(wall_s=result.report["wall_time"],
+                   total_s=result.report["wall_time"] + export, html_bytes=size)
+    out["status"] = result.status
+    out["simulated_s"] = result.report["simulated_time"]
+    out["steps"] = result.report["steps"]
+    return out
+
+
+def _has_recording() -> bool:
+    try:
+        import mmdrake.outputs.recording  # noqa: F401
+    except ImportError:  # an older tree: no HTML recording to time
+        return False
+    return True
+
+
+def _speed_columns(path: Path, record: bool, repeats: int) -> dict:
+    """The row's columns for one mode (plain or recording): medians of `repeats` runs."""
+    runs = [_simulate_once(path, record) for _ in range(repeats)]
+    wall = statistics.median(r["wall_s"] for r in runs)
+    total = statistics.median(r["total_s"] for r in runs)
+    sim = runs[0]["simulated_s"]
+    key = "recording" if record else "plain"
+    row = {"status": runs[0]["status"], "simulated_s": sim, "steps": runs[0]["steps"],
+           f"{key}_wall_s": wall, f"{key}_rtf": sim / wall if wall > 0 else None}
+    if record:
+        row["recording_total_s"] = total
+        row["recording_rtf_with_export"] = sim / total if total > 0 else None
+        row["html_bytes"] = runs[0]["html_bytes"]
+    return row
+
+
+def sim_speed(paths=None, *, repeats: int = 3, recording: bool = True,
+              progress=None) -> list[dict]:
+    """Real-time factor of each paper scenario (median of `repeats` runs each),
+    without and (when `recording`) with the HTML recording."""
+    paths = paper_scenarios() if paths is None else [Path(p) for p in paths]
+    recording = recording and _has_recording()
+    rows = []
+    for i, path in enumerate(paths):
+        if progress:
+            progress(f"simulation speed: {path.stem} ({i + 1}/{len(paths)})")
+        row = {"scenario": path.stem}
+        for record in ((False, True) if recording else (False,)):
+            row.update(_speed_columns(path, record, repeats))
+        rows.append(row)
+    return rows
