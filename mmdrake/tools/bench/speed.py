@@ -1,5 +1,5 @@
 """Real-time factors of the paper runs: each paper scenario without and with the HTML
-recording (`mmdrake.outputs.recording`)."""
+recording (`mmdrake.sim.recording`)."""
 
 from __future__ import annotations
 
@@ -8,18 +8,19 @@ import tempfile
 import time
 from pathlib import Path
 
-SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
+from mmdrake.resources import shipped_scenarios
 
 
 def paper_scenarios() -> list[Path]:
-    """The paper's figure scenarios (fig*.yaml), in name order."""
-    return sorted(SCENARIOS.glob("fig*.yaml"))
+    """The paper's figure scenarios (fig*), in name order."""
+    return [p for name, p in shipped_scenarios().items() if name.startswith("fig")]
 
 
 def _recorded(built) -> tuple:
     """Simulates `built` while recording it; returns the result, the export time (s)
     and the size of the HTML file (bytes)."""
-    from mmdrake.outputs import recording
+    from mmdrake.outputs.files import write_text
+    from mmdrake.sim import recording
     from mmdrake.sim.session import simulate
 
     recorder = recording.Recorder(built)
@@ -28,7 +29,7 @@ def _recorded(built) -> tuple:
     t0 = time.perf_counter()
     html = recorder.finish(result)
     with tempfile.TemporaryDirectory(prefix="mmdrake_bench_") as folder:
-        path = recording.write_html(Path(folder) / "recording.html", html)
+        path = write_text(Path(folder) / "recording.html", html)
         size = path.stat().st_size
     return result, time.perf_counter() - t0, size
 
@@ -47,7 +48,7 @@ def _simulate_once(path: Path, record: bool) -> dict:
         result = simulate(built)
         out.update(wall_s=result.report["wall_time"], total_s=result.report["wall_time"])
     else:
-        from mmdrake.outputs import recording
+        from mmdrake.sim import recording
 
         built = build_diagram(s, meshcat=recording.make_meshcat(), source=str(path))
         result, export, size = _recorded(built)
@@ -57,14 +58,6 @@ def _simulate_once(path: Path, record: bool) -> dict:
     out["simulated_s"] = result.report["simulated_time"]
     out["steps"] = result.report["steps"]
     return out
-
-
-def _has_recording() -> bool:
-    try:
-        import mmdrake.outputs.recording  # noqa: F401
-    except ImportError:  # an older tree: no HTML recording to time
-        return False
-    return True
 
 
 def _speed_columns(path: Path, record: bool, repeats: int) -> dict:
@@ -88,7 +81,6 @@ def sim_speed(paths=None, *, repeats: int = 3, recording: bool = True,
     """Real-time factor of each paper scenario (median of `repeats` runs each),
     without and (when `recording`) with the HTML recording."""
     paths = paper_scenarios() if paths is None else [Path(p) for p in paths]
-    recording = recording and _has_recording()
     rows = []
     for i, path in enumerate(paths):
         if progress:
