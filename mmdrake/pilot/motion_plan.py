@@ -12,6 +12,10 @@ States are pruned by cell and wheel-angle bin; the heuristic, the grid's shortes
 route to the goal region at top speed over the 8-connected grid's worst detour,
 never overestimates. The result is a motion the base can drive exactly: its
 commands, integrated, give its states.
+
+The pilot plans one before the start (`plan_to_reach`) and drives the base along
+it: `nearest_state` finds where the base is on it, `track_command` gives the
+steering rate and drive speed there.
 """
 
 from __future__ import annotations
@@ -22,10 +26,24 @@ import math
 
 import numpy as np
 
-from mmdrake.core.robot import DRIVE_SPEED_LIMIT, STEER_RATE_LIMIT
+from mmdrake.core.robot import (
+    DRIVE_SPEED_LIMIT,
+    MIN_CONTACT_FREE_GOAL_HEIGHT,
+    STEER_RATE_LIMIT,
+    fold_line_angle,
+)
 from mmdrake.pilot.navigator import BaseMap, Navigator, goal_region
 
+TIMED_MARGIN = 0.05  # m: the timed motion's clearance from the obstacles
+TIMED_HEIGHT = 1.2  # m: obstacles reaching below this count (the arm carried over the base)
+TIMED_SLACK = 0.05  # m: the motion ends this far inside the arm's reach (goals 0.6 m up)
+TIMED_LOW_SLACK = 0.15  # m: the same for the lowest goals the arm reaches clear of the base
+TIMED_TURN_RATE = 1.0  # (fraction of STEER_RATE_LIMIT): the motion's steering rate at most
+
 _GRID_DETOUR = 1.0 / math.cos(math.pi / 8)
+_TRACK_STEER_GAIN = 5.0  # 1/s: the wheels onto the timed motion's wheel angle
+_TRACK_OFFSET_GAIN = 2.0  # 1/m: the base back onto the timed motion's line
+_TRACK_WINDOW = 40  # states (2 s): how far on the base is looked for along the motion
 
 
 @dataclasses.dataclass
@@ -137,3 +155,53 @@ def _unwind(nodes, n: int, dt: float) -> TimedMotion:
     states = [nodes[0][0]] + [p for path, _ in chunks for p in path]
     commands = [c for path, c in chunks for _ in path] + [(0.0, 0.0)]
     return TimedMotion(dt, np.array(states), np.array(commands))
+
+
+def timed_slack(goal_height: float) -> float:
+    """How far inside the arm's reach the timed motion ends (m): TIMED_SLACK for
+    goals 0.6 m high and up, rising linearly to TIMED_LOW_SLACK at the lowest
+    height the arm reaches clear of the base. Near it the arm reaches the goal only
+    steeply down, in few poses, and a base stopped at the edge of the reach can
+    leave it pinned against an obstacle beside the goal."""
+    low = (0.6 - goal_height) / (0.6 - MIN_CONTACT_FREE_GOAL_HEIGHT)
+    return TIMED_SLACK + (TIMED_LOW_SLACK - TIMED_SLACK) * min(max(low, 0.0), 1.0)
+
+
+def plan_to_reach(obstacles, room_size: float, goal, start, waist_limit: float
+                  ) -> TimedMotion | None:
+    """The pilot's timed motion from `start` (x, y, wheel angle) to the goal's reach
+    on a room of `room_size` (m), with the TIMED_* constants."""
+    return plan_base_motion(
+        BaseMap(obstacles, 0.0, room_size, top=TIMED_HEIGHT), goal, start,
+        margin=TIMED_MARGIN, slack=timed_slack(goal[2]), waist_limit=waist_limit,
+        turn_rate=TIMED_TURN_RATE)
+
+
+def nearest_state(motion: TimedMotion, start: int, x: float, y: float,
+                  steer: float | None = None) -> int:
+    """The motion's state nearest the base at (x, y), searched over the 2 s from
+    state `start` on (the last one found); with `steer`, wheel angles count too
+    (0.2 m per rad), so the search moves on while the base turns its wheels in
+    place."""
+    window = motion.states[start:start + _TRACK_WINDOW]
+    d = np.hypot(window[:, 0] - x, window[:, 1] - y)
+    if steer is not None:
+        d = d + 0.2 * np.abs(fold_line_angle(window[:, 2] - steer))
+    return start + int(np.argmin(d))
+
+
+def track_command(motion: TimedMotion, i: int, x: float, y: float,
+                  steer: float) -> tuple[float, float]:
+    """(steering rate, drive speed) for a base at (x, y) with wheel angle `steer`
+    at the motion's state i: its commands there, with feedback that turns the
+    wheels onto the motion's wheel angle one state on (_TRACK_STEER_GAIN) and,
+    through it, the base back onto the motion's line (atan of _TRACK_OFFSET_GAIN
+    times the offset); the drive slows by the cosine of the wheels' error."""
+    states, commands = motion.states, motion.commands
+    j = min(i + 1, len(states) - 1)
+    u, r = commands[i]
+    heading = states[j, 2] if u >= 0 else states[j, 2] + math.pi
+    ex, ey = x - states[i, 0], y - states[i, 1]
+    left = -math.sin(heading) * ex + math.cos(heading) * ey
+    error = fold_line_angle(states[j, 2] - math.atan(_TRACK_OFFSET_GAIN * left) - steer)
+    return r + _TRACK_STEER_GAIN * error, u * max(math.cos(error), 0.0)

@@ -1,4 +1,5 @@
-"""Move-to-waypoint: the move-to-goal schema (paper 4.1) aimed at the pilot's waypoint."""
+"""The move-to-waypoint schema: the pilot's way of steering the base along a
+planned route (paper section 6) with the reactive layer's own means."""
 
 from __future__ import annotations
 
@@ -17,6 +18,16 @@ class MoveToWaypoint(LeafSystem):
     horizontal pseudo-force of the input's gain on the base toward the waypoint,
     with a steering pseudo-torque toward it. The pilot sets the waypoint along a
     planned route (navigator) and the gain to 0 when no route is followed.
+
+    .. pydrake_system::
+
+        name: MoveToWaypoint
+        input_ports:
+        - position
+        - waypoint
+        output_ports:
+        - wrenches
+
     Inputs `position` (nq) and `waypoint` (3: x, y, gain); output `wrenches`.
     """
 

@@ -15,8 +15,9 @@ already holds:
   `comfort`, so routes keep to the middle of passages; and `waypoint`, the farthest
   point down the cost-to-go within `lookahead` that the base sees in a straight line.
 
-The pilot asks for a route only once the reactive layer has stalled; the schemas
-keep acting while it is followed (the avoid-static-obstacle fields, the damper).
+The pilot asks for a route only once the reactive layer has stalled
+(`route_navigator` builds its navigator); the schemas keep acting while it is
+followed (the avoid-static-obstacle fields, the damper).
 """
 
 from __future__ import annotations
@@ -27,7 +28,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from mmdrake.core.robot import BASE_HEIGHT, BASE_RADIUS, horizontal_reach
-from mmdrake.sim import config as sc
+
+ROUTE_CLEARANCE = 0.35  # m: the pilot's routes keep this clearance where they can
 
 _STEPS = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))
 
@@ -35,17 +37,19 @@ _STEPS = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))
 def footprint(shape, position, top: float = BASE_HEIGHT) -> tuple | None:
     """("circle", x, y, r) or ("box", x, y, (hx, hy)): what an obstacle occupies in
     the plane at heights 0 to `top` (the base's, by default), or None if it is
-    above."""
+    above. A shape is told by its fields: a box has `size`, an upright cylinder
+    `radius` and `length`, a sphere `radius` only."""
     x, y, z = position
-    if isinstance(shape, sc.Sphere):
+    if hasattr(shape, "size"):
+        if z - shape.size[2] / 2 < top:
+            return ("box", x, y, (shape.size[0] / 2, shape.size[1] / 2))
+    elif hasattr(shape, "length"):
+        if z - shape.length / 2 < top:
+            return ("circle", x, y, shape.radius)
+    else:
         above = max(z - top, 0.0)
         if above < shape.radius:
             return ("circle", x, y, math.sqrt(shape.radius ** 2 - above ** 2))
-    elif isinstance(shape, sc.Cylinder):
-        if z - shape.length / 2 < top:
-            return ("circle", x, y, shape.radius)
-    elif z - shape.size[2] / 2 < top:
-        return ("box", x, y, (shape.size[0] / 2, shape.size[1] / 2))
     return None
 
 
@@ -55,7 +59,7 @@ class BaseMap:
     above the base's height, obstacles up to it count too (the arm, carried over
     the base, meets them)."""
 
-    def __init__(self, obstacles: Sequence[sc.Obstacle], lo: float, hi: float,
+    def __init__(self, obstacles: Sequence, lo: float, hi: float,
                  cell: float = 0.05, top: float = BASE_HEIGHT):
         self.lo, self.cell = float(lo), float(cell)
         n = int(round((hi - lo) / cell))
@@ -185,3 +189,11 @@ class Navigator:
             if self._visible(here, p, margin):
                 best = p
         return best if best is not None else self.map.point(i, j)
+
+
+def route_navigator(obstacles, room_size: float, goal, waist_limit: float) -> Navigator:
+    """The pilot's navigator on a room of `room_size` (m): routes keeping
+    ROUTE_CLEARANCE where they can, to base positions from which the waist, within
+    +-`waist_limit`, points the arm at the goal."""
+    return Navigator(BaseMap(obstacles, 0.0, room_size), goal, comfort=ROUTE_CLEARANCE,
+                     waist_limit=waist_limit)

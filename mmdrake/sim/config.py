@@ -17,6 +17,8 @@ import math
 import typing
 from dataclasses import field
 
+from mmdrake.pilot.config import PilotConfig
+
 
 class ScenarioError(Exception):
     """A user mistake in a scenario: `<file>: <field>: <problem>`."""
@@ -160,17 +162,6 @@ class ExtensionsConfig:
     circulation_sense: str = "route"  # which way round: `route` (the pilot's planned route) or `goal` (the goal's side)
     standoff: float = 1.0  # pseudo-force; a base nearer the goal than the arm's reach is pushed away
     unwind: float = 1.0  # pseudo-torque; turns the waist the long way round its limit to the goal's bearing
-
-
-@dataclasses.dataclass
-class PilotConfig:
-    """The pilot (paper section 6): plans the base's motion, watches progress,
-    reconfigures the schemas when it stops, and ends a hopeless run."""
-
-    enabled: bool = True  # the pilot in the diagram (`method: paper` leaves it out)
-    plan_first: bool = True  # plan a timed motion of the base before the start and drive it
-    patience: float = 1.5  # s; without progress this long, the pilot acts
-    give_up_after: float = 15.0  # s; with the escapes on this long in all, the run ends
 
 
 @dataclasses.dataclass

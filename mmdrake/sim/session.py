@@ -41,8 +41,6 @@ def simulate(built: MobileManipulatorDiagram, *,
     s = built.scenario
     monitor = built.monitor
     monitor.reset()
-    if built.pilot is not None:
-        built.pilot.reset()
     simulator = Simulator(built.diagram)
 
     def check(root_context):
@@ -62,7 +60,9 @@ def simulate(built: MobileManipulatorDiagram, *,
     wall = time.perf_counter() - wall
     status = monitor.status or "timeout"
     traj = monitor.trajectory()
-    report = make_report(built, status, traj, wall)
+    events = [] if built.pilot is None else built.pilot.events(
+        built.pilot.GetMyContextFromRoot(simulator.get_context()))
+    report = make_report(built, status, traj, wall, pilot_events=events)
     return RunResult(built=built, status=status, report=report, trajectory=traj)
 
 
@@ -107,7 +107,7 @@ def drive_time_split(traj: dict, until: float, period: float) -> dict[str, float
 
 
 def make_report(built: MobileManipulatorDiagram, status: str, traj: dict,
-                wall_time: float) -> dict:
+                wall_time: float, pilot_events=()) -> dict:
     """The run report: status, time to goal, clearance, path, peak speeds."""
     s = built.scenario
     robot = built.robot
@@ -143,8 +143,7 @@ def make_report(built: MobileManipulatorDiagram, status: str, traj: dict,
         "failure": built.monitor.failure if status == "stuck" else (
             "time limit reached" if status == "timeout" else None),
         "method": built.scenario.method,
-        "pilot_events": [dataclasses.asdict(e) for e in built.pilot.events]
-        if built.pilot is not None else [],
+        "pilot_events": [dataclasses.asdict(e) for e in pilot_events],
         "min_clearance_by_part": {k: float(v) for k, v in sorted(
             built.monitor.part_clearance.items())},
         "base_path_length": path,

@@ -8,10 +8,8 @@ The paper's core (mmdrake.core) is always there; each extension
 from __future__ import annotations
 
 import dataclasses
-import types
 
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import Demultiplexer
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from mmdrake.core.avoid_past import AvoidPast
@@ -31,10 +29,12 @@ from mmdrake.extensions.standoff import Standoff
 from mmdrake.extensions.unwind import Unwind
 from mmdrake.extensions.velocity_damper import OBSTACLE_MARGIN, VelocityDamper
 from mmdrake.pilot.commanded_base import CommandedBase
-from mmdrake.pilot.motion_plan import plan_base_motion
+from mmdrake.pilot.damping_choice import choose_damping
+from mmdrake.pilot.motion_plan import plan_to_reach
 from mmdrake.pilot.move_to_waypoint import MoveToWaypoint
-from mmdrake.pilot.navigator import BaseMap, Navigator
-from mmdrake.pilot.supervisor import Pilot, PilotEvent, fast_damping, timed_slack
+from mmdrake.pilot.navigator import route_navigator
+from mmdrake.pilot.state import PilotEvent
+from mmdrake.pilot.supervisor import Pilot
 from mmdrake.sim import config as sc
 from mmdrake.sim.world import World
 
@@ -152,12 +152,12 @@ class Wiring:
         """The scenario's damping; not given, the pilot's choice (paper 6), or 1.0
         in every joint without a pilot (paper 4.4's constant, equal damping)."""
         given = self.s.controller.damping
-        if self.pilot_on:
-            chosen, reason = _select_damping(given)
-            self.pilot_events.append(PilotEvent(0.0, "damping", reason))
-            if chosen is not None:
-                return chosen
-        return damping_functions(given or sc.DampingConfig())
+        functions = None if given is None else damping_functions(given)
+        if not self.pilot_on:
+            return functions or damping_functions(sc.DampingConfig())
+        functions, reason = choose_damping(functions)
+        self.pilot_events.append(PilotEvent(0.0, "damping", reason))
+        return functions
 
     def add_damping(self, damping: LeafSystem):
         """Artificial damping, a function of the tip's distance to the goal (4.4)."""
@@ -170,48 +170,32 @@ class Wiring:
             return
         s, robot = self.s, self.robot
         waist = robot.q_upper[robot.q_index["waist"]] - JOINT_LIMIT_MARGIN
-        config = _pilot_settings(s.pilot)
         room = max(s.room.size)
-
-        def navigator():
-            return Navigator(BaseMap(s.obstacles, 0.0, room), s.goal,
-                             comfort=config.route_clearance, waist_limit=waist)
-
-        def motion_plan():
-            return plan_base_motion(
-                BaseMap(s.obstacles, 0.0, room, top=config.timed_height), s.goal,
-                (s.start.base_x, s.start.base_y, s.start.steer),
-                margin=config.timed_margin, slack=timed_slack(config, s.goal[2]),
-                waist_limit=waist, turn_rate=config.timed_turn_rate)
-
-        pilot = self.add(Pilot(config, robot, s.goal, progress=s.stop.stuck_progress,
-                               navigator=navigator, motion_plan=motion_plan,
-                               waist_margin=JOINT_LIMIT_MARGIN), "pilot",
-                         goal_distance=self.out("move_to_goal", "goal_distance"),
-                         position=self.position)
-        pilot.initial_events.extend(self.pilot_events)
-        pilot.reset()
+        start = (s.start.base_x, s.start.base_y, s.start.steer)
+        pilot = self.add(Pilot(
+            s.pilot, robot, s.goal, progress=s.stop.stuck_progress,
+            navigator=lambda: route_navigator(s.obstacles, room, s.goal, waist),
+            motion_plan=lambda: plan_to_reach(s.obstacles, room, s.goal, start, waist),
+            initial_events=tuple(self.pilot_events), waist_margin=JOINT_LIMIT_MARGIN),
+            "pilot", goal_distance=self.out("move_to_goal", "goal_distance"),
+            position=self.position)
         steer = s.controller.move_to_goal.steer_gain
         self.add_schema(MoveToWaypoint(robot, steer_gain=steer), "move_to_waypoint",
                         position=self.position, waypoint=pilot.GetOutputPort("waypoint"))
-        split = self.add(Demultiplexer(6), "escape_gains",
-                         u0=pilot.GetOutputPort("escape"))
-        targets = [("noise", "extra_gain"), ("avoid_past", "extra_gain"),
-                   ("move_to_goal", "gain_scale"), ("circulation", "circulation_scale"),
-                   ("avoid_static_obstacle", "repulsion_scale"), ("unwind", "unwind_scale")]
-        for i, (name, port) in enumerate(targets):
+        for output, name, port in (
+                ("noise_gain", "noise", "extra_gain"),
+                ("avoid_past_gain", "avoid_past", "extra_gain"),
+                ("goal_scale", "move_to_goal", "gain_scale"),
+                ("circulation_scale", "circulation", "circulation_scale"),
+                ("repulsion_scale", "avoid_static_obstacle", "repulsion_scale"),
+                ("repulsion_scale", "circulation", "repulsion_scale"),
+                ("repulsion_scale", "avoid_self", "repulsion_scale"),
+                ("repulsion_scale", "avoid_joint_limits", "gain_scale"),
+                ("unwind", "unwind", "unwind_scale"),
+                ("route_heading", "circulation", "route_heading")):
             if name in self.systems:
-                self.builder.Connect(split.get_output_port(i),
+                self.builder.Connect(pilot.GetOutputPort(output),
                                      self.systems[name].GetInputPort(port))
-        for name, port in (("circulation", "repulsion_scale"),
-                           ("avoid_self", "repulsion_scale"),
-                           ("avoid_joint_limits", "gain_scale")):
-            if name in self.systems:
-                self.builder.Connect(split.get_output_port(4),
-                                     self.systems[name].GetInputPort(port))
-        if self.ext.circulation_sense == "route":
-            self.builder.Connect(pilot.GetOutputPort("route_heading"),
-                                 self.systems["circulation"].GetInputPort("route_heading"))
 
     def add_move_robot(self):
         """MoveRobot sums the schemas' pseudo-wrenches into rates (eqs. 1-3)."""
@@ -272,24 +256,3 @@ class Wiring:
             inputs.update(pilot_failed=self.out("pilot", "failed"),
                           base_command=self.out("pilot", "base_command"))
         self.add(monitor, "run_monitor", **inputs)
-
-
-# The pilot's settings that are not the scenario's (the pilot's own constants).
-_PILOT_CONSTANTS = dict(
-    choose_damping=True, final_range=0.25, final_repulsion=0.1, max_routes=3,
-    max_unwinds=2, first_route="timed", timed_margin=0.05, timed_height=1.2,
-    timed_slack=0.05, timed_low_slack=0.15, timed_turn_rate=1.0, route_gain=1.0,
-    route_goal_scale=0.2, route_lookahead=1.0, route_clearance=0.35, route_progress=0.05,
-    route_min=0.3, escape_noise=1.0, escape_avoid_past=1.0, follow_after=4.0,
-    follow_goal_scale=0.3, follow_circulation=3.0)
-
-
-def _pilot_settings(p: sc.PilotConfig):
-    return types.SimpleNamespace(**_PILOT_CONSTANTS, **dataclasses.asdict(p))
-
-
-def _select_damping(given):
-    if given is not None:
-        return None, "scenario damping kept: given explicitly"
-    return fast_damping(), ("fast damping: the drive at its top speed, the arm "
-                            "reaching out as the base nears the goal")

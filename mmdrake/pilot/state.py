@@ -1,0 +1,120 @@
+"""The pilot's data (paper section 6): its stages, its state between checks, what it
+reads at a check, its rules and its plans. All of it is plain and immutable but
+`Plans`, whose navigator is built on first use."""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from mmdrake.core.robot import horizontal_reach
+from mmdrake.pilot.motion_plan import TimedMotion, timed_slack
+from mmdrake.pilot.navigator import Navigator
+
+
+class Stage(enum.IntEnum):
+    """What the pilot is doing; each stage sets the schemas its own way
+    (`stages.schema_settings`)."""
+
+    NOMINAL = 0  # the reactive layer alone
+    ESCAPING = 1  # noise and avoid-past on (paper 2.3)
+    FOLLOWING = 2  # following the obstacles' boundary, the goal's pull cut
+    FAILED = 3  # given up: the run ends
+    FINAL = 4  # the final approach: the repulsive fields scaled down near the goal
+    ROUTE = 5  # the navigator's waypoints for the move-to-waypoint schema
+    UNWIND = 6  # the waist turning the long way round
+    TIMED = 7  # the base driven along the timed motion planned before the start
+
+
+@dataclasses.dataclass(frozen=True)
+class PilotEvent:
+    """One decision of the pilot: when (s), what, and why."""
+
+    time: float
+    action: str
+    reason: str
+
+
+@dataclasses.dataclass(frozen=True)
+class PilotState:
+    """The pilot's state between checks; in the Context as a vector (`to_vector`)."""
+
+    stage: Stage = Stage.NOMINAL
+    best: float = math.inf  # m: the least goal distance, by steps of Rules.progress
+    best_time: float = 0.0  # s: when it was reached
+    escape_best: float = math.inf  # m: `best` when the escapes went on
+    escape_start: float = 0.0  # s: when the escapes went on
+    escaped: float = 0.0  # s: the time with the escapes on, in all
+    route_best: float = math.inf  # m: the least cost-to-go (or arc left) of the route
+    route_time: float = 0.0  # s: when it was reached, or when the unwinding started
+    routes: int = 0  # routes started
+    unwinds: int = 0  # unwindings started
+    waypoint_x: float = 0.0  # m: the navigator's waypoint
+    waypoint_y: float = 0.0
+    glide_x: float = 0.0  # m: where the waypoint output was when the waypoint moved
+    glide_y: float = 0.0
+    glide_time: float = 0.0  # s: when the waypoint moved
+    index: int = 0  # the timed motion's state last found nearest the base
+
+    def to_vector(self) -> np.ndarray:
+        return np.array([float(getattr(self, f.name)) for f in _FIELDS])
+
+    @classmethod
+    def from_vector(cls, x) -> PilotState:
+        return cls(*(_CASTS[f.type](v) for f, v in zip(_FIELDS, x.tolist(), strict=True)))
+
+
+_FIELDS = dataclasses.fields(PilotState)
+_CASTS = {"Stage": lambda v: Stage(int(v)), "int": int, "float": float}
+
+
+@dataclasses.dataclass(frozen=True)
+class Reading:
+    """What the pilot reads at a check."""
+
+    time: float  # s
+    goal_distance: float  # m: the end effector's distance to the goal
+    base: tuple[float, float]  # m: the base's position
+    waist: float  # rad: the waist's angle
+    detour: float  # schemas.waist_detour: +-1 when the goal's bearing is past the limit
+
+
+@dataclasses.dataclass(frozen=True)
+class Rules:
+    """The pilot's rules for one run: the user's `patience`, `give_up_after` and
+    `plan_first`, and what the diagram sets (the progress that counts, the waist
+    angle held at its limit, the check period)."""
+
+    patience: float = 1.5  # s
+    give_up_after: float = 15.0  # s
+    plan_first: bool = True
+    progress: float = 0.01  # m: a smaller gain in goal distance is no progress
+    resume: float = 0.25  # m: the progress that ends the escapes, far from the goal
+    waist_pinned: float = math.inf  # rad: |waist| from which it is held at its limit
+    check_period: float = 0.1  # s
+
+
+class Plans:
+    """The routes the pilot can hand out for a goal: the timed motion planned
+    before the start (or None), and the navigator, built the first time a route
+    is asked for (`navigator`: its factory, or None)."""
+
+    def __init__(self, goal, motion: TimedMotion | None = None,
+                 navigator: Callable[[], Navigator | None] | None = None):
+        self.goal = np.asarray(goal, dtype=float)
+        self.motion = motion
+        self.arc = None if motion is None else motion.arc
+        # The timed motion ends within the arm's reach of the goal, less the slack.
+        self.reach = horizontal_reach(self.goal[2]) - timed_slack(self.goal[2])
+        self._make_navigator = navigator
+        self._navigator = None
+
+    def navigator(self) -> Navigator | None:
+        if self._navigator is None and self._make_navigator is not None:
+            self._navigator = self._make_navigator()
+            self._make_navigator = None
+        return self._navigator
