@@ -26,8 +26,16 @@ class AvoidPast(LeafSystem):
     as discrete state). Each stored position older than `ignore_recent` samples
     repels the base within `radius`, linearly from zero at the radius to `gain` at
     the point, with a steering pseudo-torque away.
-    Input `position` (nq); optional input `extra_gain` (1), added to `gain` (the
-    pilot's switch); output `wrenches`.
+    .. pydrake_system::
+
+        name: AvoidPast
+        input_ports:
+        - position
+        - extra_gain (optional)
+        output_ports:
+        - wrenches
+
+    `extra_gain` (1), when connected, is added to `gain` (the pilot's switch, paper 6).
     """
 
     def __init__(self, robot: RobotModel, *, gain: float, radius: float = RADIUS,

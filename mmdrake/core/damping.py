@@ -59,8 +59,16 @@ def paper_damping() -> dict[str, PiecewiseLinear]:
 class ArtificialDamping(LeafSystem):
     """Evaluates one damping function per rate (steer, drive, five arm joints).
 
-    Input  `goal_distance` (1): distance from the end effector to the goal (m).
-    Output `damping` (7): c_i for each of `RATES`, in that order.
+    .. pydrake_system::
+
+        name: ArtificialDamping
+        input_ports:
+        - goal_distance
+        output_ports:
+        - damping
+
+    `goal_distance` (1): from the end effector to the goal (m). `damping` (7): c_i
+    for each of `RATES`, in that order (eq. 1).
     """
 
     def __init__(self, functions: dict[str, PiecewiseLinear]):

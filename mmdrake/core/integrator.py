@@ -20,8 +20,16 @@ from mmdrake.core.robot import RATES, RobotModel
 class SynchroDriveIntegrator(LeafSystem):
     """Integrates `rates` (7) into `position` (nq) every `period` seconds.
 
-    Input  `rates`: steering rate, drive speed along the wheels, five arm rates.
-    Output `position`: the plant's positions (the discrete state).
+    .. pydrake_system::
+
+        name: SynchroDriveIntegrator
+        input_ports:
+        - rates
+        output_ports:
+        - position
+
+    `rates` (7): steering rate, drive speed along the wheels, five arm rates.
+    `position` (nq): the plant's positions (the discrete state).
 
     Over one period the commands are held. The steering angle then moves linearly and
     the base follows the exact arc of a constant-speed, constant-turn-rate motion

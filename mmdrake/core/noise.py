@@ -24,8 +24,16 @@ class Noise(LeafSystem):
     `persistence` seconds, with a steering pseudo-torque toward it. The direction in
     window k is drawn from numpy's generator seeded with (seed, k), so a run is the
     same every time and needs no state.
-    Input `position` (nq); optional input `extra_gain` (1), added to `gain` (the
-    pilot's switch); output `wrenches`.
+    .. pydrake_system::
+
+        name: Noise
+        input_ports:
+        - position
+        - extra_gain (optional)
+        output_ports:
+        - wrenches
+
+    `extra_gain` (1), when connected, is added to `gain` (the pilot's switch, paper 6).
     """
 
     def __init__(self, robot: RobotModel, *, gain: float, persistence: float,

@@ -19,8 +19,16 @@ class AvoidJointLimits(LeafSystem):
     `gain` at the limit turns the joint back. It is expressed as pseudo-wrenches, like
     every schema's output: a torque about the joint's axis on the child body and the
     opposite torque on the parent body, so J^T maps it onto that joint alone.
-    Input `position` (nq); optional input `gain_scale` (1), multiplying `gain` (the
-    pilot's final approach); output `wrenches`.
+    .. pydrake_system::
+
+        name: AvoidJointLimits
+        input_ports:
+        - position
+        - gain_scale (optional)
+        output_ports:
+        - wrenches
+
+    `gain_scale` (1), when connected, multiplies `gain` (the pilot's final approach).
     """
 
     def __init__(self, robot: RobotModel, *, gain: float, margin: float = MARGIN):

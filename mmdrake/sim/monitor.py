@@ -26,6 +26,23 @@ COARSE_PERIOD = 0.1  # s: how often clearance beyond the influence threshold is 
 class RunMonitor(LeafSystem):
     """Logs time, positions, commanded rates, tip, distance to goal and clearance.
 
+    .. pydrake_system::
+
+        name: RunMonitor
+        input_ports:
+        - position
+        - rates
+        - requested_rates
+        - limited_rates
+        - base_pseudo_forces
+        - damping
+        - base_command (optional)
+        - tip_position
+        - goal_distance
+        - proximity
+        - query
+        - pilot_failed (optional)
+
     Inputs: `position` (nq), `rates` (7, the commanded rates), `requested_rates`
     and `limited_rates` (7, before and after the speed limits),
     `base_pseudo_forces` (3) and `damping` (7) (for the drive's speed stages),
