@@ -3,10 +3,11 @@
 The paper's schemas are Drake LeafSystems with one output, `wrenches` (a
 `PseudoWrenches` bundle). A new behaviour is one more such system: here
 `AvoidWalls` pushes the base away from the room's walls, which are not obstacles
-in the scene (the floor and walls are drawn, not queried). `build_diagram` takes a
-factory for it in `extra_schemas`, connects its `position` input by name and feeds
-its output to MoveRobot next to move-to-goal and avoid-static-obstacle, where it is
-summed and mapped through the base's Jacobian like any other schema (eq. 3).
+in the scene (the floor and walls are drawn, not queried). `run_scenario` (and
+`build_diagram` under it) takes a factory for it in `extra_schemas`, connects its
+`position` input by name and feeds its output to MoveRobot next to move-to-goal and
+avoid-static-obstacle, where it is summed and mapped through the base's Jacobian
+like any other schema (eq. 3).
 
 The run: a goal close to the top wall. Without the schema nothing knows about the
 wall and the base drives about 10 cm into it; with it the base keeps the 21 cm it
@@ -27,11 +28,9 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from mmdrake.core.pseudo_wrench import PseudoWrenches
-from mmdrake.core.robot import BASE_RADIUS, RobotModel
-from mmdrake.core.schemas import wrap_angle
+from mmdrake.core.robot import BASE_RADIUS, RobotModel, wrap_angle
 from mmdrake.sim import config as sc
-from mmdrake.sim.builder import build_diagram
-from mmdrake.sim.session import simulate
+from mmdrake.sim.session import run_scenario
 
 
 class AvoidWalls(LeafSystem):
@@ -103,7 +102,7 @@ def along_the_wall() -> sc.Scenario:
         duration=20.0)
     # The schemas steer the base here: a timed motion planned by the pilot before
     # the start would drive the base itself, whatever their pull on it.
-    s.controller.pilot.plan_first = False
+    s.pilot.plan_first = False
     sc.validate(s, "examples/custom_schema.py")
     return s
 
@@ -117,16 +116,16 @@ def min_wall_gap(result) -> float:
     return float(np.min([x, sx - x, y, sy - y]) - BASE_RADIUS)
 
 
-def run(scenario: sc.Scenario, with_schema: bool, meshcat=None):
-    """Builds and simulates the scenario, with or without AvoidWalls."""
-    built = build_diagram(scenario, meshcat=meshcat,
-                          extra_schemas=[avoid_walls] if with_schema else ())
-    return simulate(built)
+def run(scenario: sc.Scenario, with_schema: bool, record: bool = False):
+    """Builds and simulates the scenario (recorded when asked), with or without
+    AvoidWalls."""
+    return run_scenario(scenario, record=record, source="examples/custom_schema.py",
+                        extra_schemas=[avoid_walls] if with_schema else ())
 
 
 def main(argv=None) -> int:
     from mmdrake.outputs import figures
-    from mmdrake.outputs.recording import Recorder, make_meshcat, write_html
+    from mmdrake.outputs.files import write_text
     from mmdrake.sim.session import summary_line
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -139,19 +138,13 @@ def main(argv=None) -> int:
         scenario.duration = args.duration
     for with_schema in (False, True):
         tag = "with_avoid_walls" if with_schema else "without"
-        meshcat = make_meshcat() if args.html else None
-        built = build_diagram(scenario, meshcat=meshcat,
-                              extra_schemas=[avoid_walls] if with_schema else ())
-        recorder = Recorder(built) if meshcat else None
-        if recorder:
-            recorder.start()
-        result = simulate(built)
+        result = run(scenario, with_schema, record=args.html)
         folder = Path(args.out) / f"{scenario.name}_{tag}"
         figures.save_figures(result, folder)
-        figures.save_diagram_svg(built, folder / "diagram.svg") \
-            if figures.dot_available() else None
-        if recorder:
-            write_html(folder / "recording.html", recorder.finish(result))
+        if figures.dot_available():
+            figures.save_diagram_svg(result.built, folder / "diagram.svg")
+        if result.html is not None:
+            write_text(folder / "recording.html", result.html)
         print(f"{tag:>17}: {summary_line(result.report)}; closest to a wall "
               f"{min_wall_gap(result) * 100:.0f} cm -> {folder}")
     return 0

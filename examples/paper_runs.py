@@ -2,8 +2,9 @@
 
 Each function returns the `Scenario` dataclass that `scenarios/figN_*.yaml` describes
 (tests/test_examples.py checks they stay equal), so a script can change any field
-before building: `build_diagram(scenario)` wires figure 1 of the paper,
-`simulate(built)` runs it, and `mmdrake.outputs.figures` and `.recording` draw it.
+before running it: `run_scenario(scenario)` (mmdrake.sim.session) builds figure 1
+of the paper (`build_diagram`), simulates it and, when asked, records it in
+Meshcat; `mmdrake.outputs.figures` draws it.
 
     python examples/paper_runs.py                   # all four, into out/examples/
     python examples/paper_runs.py fig5 fig7 --html  # two of them, with recordings
@@ -28,16 +29,17 @@ def _start() -> sc.Start:
 
 
 def _paper_controller(**fields) -> sc.ControllerConfig:
-    """The paper's method exactly as published (no extensions), with the threshold
-    and gain its runs use (the paper gives none; these are estimates)."""
+    """The paper's schemas with the threshold and gain its runs use (the paper
+    gives none; these are estimates)."""
     return sc.ControllerConfig(
-        method="paper", avoid_obstacles=sc.AvoidObstaclesConfig(gain=3.0, influence=0.3),
-        **fields)
+        avoid_obstacles=sc.AvoidObstaclesConfig(gain=3.0, influence=0.3), **fields)
 
 
 def _scenario(name: str, description: str, **fields) -> sc.Scenario:
-    s = sc.Scenario(name=name, description=description, start=_start(), goal=list(GOAL),
-                    room=sc.Room(size=list(ROOM.size)), duration=30.0,
+    """The paper's method exactly as published (`method: paper`: no extension, no
+    pilot)."""
+    s = sc.Scenario(name=name, description=description, method="paper", start=_start(),
+                    goal=list(GOAL), room=sc.Room(size=list(ROOM.size)), duration=30.0,
                     control_period=0.01, controller=_paper_controller(), **fields)
     sc.validate(s, SOURCE)
     return s
@@ -98,24 +100,17 @@ RUNS = {"fig4": fig4_no_obstacles, "fig5": fig5_one_obstacle,
 def run(scenario: sc.Scenario, out: Path, *, html: bool = False):
     """Builds the diagram, simulates it, writes the figures (and the recording)."""
     from mmdrake.outputs import figures
-    from mmdrake.outputs.files import write_json
-    from mmdrake.outputs.recording import Recorder, make_meshcat, write_html
-    from mmdrake.sim.builder import build_diagram
-    from mmdrake.sim.session import simulate
+    from mmdrake.outputs.files import write_json, write_text
+    from mmdrake.sim.session import run_scenario
 
-    built = build_diagram(scenario, meshcat=make_meshcat() if html else None,
-                          source=SOURCE)
-    recorder = Recorder(built) if html else None
-    if recorder:
-        recorder.start()
-    result = simulate(built)
+    result = run_scenario(scenario, record=html, source=SOURCE)
     folder = out / scenario.name
     write_json(folder / "report.json", result.report)
     figures.save_figures(result, folder)
     if figures.dot_available():
-        figures.save_diagram_svg(built, folder / "diagram.svg")
-    if recorder:
-        write_html(folder / "recording.html", recorder.finish(result))
+        figures.save_diagram_svg(result.built, folder / "diagram.svg")
+    if result.html is not None:
+        write_text(folder / "recording.html", result.html)
     return result, folder
 
 

@@ -1,16 +1,17 @@
-"""Schemas and MoveRobot (paper 4.1-4.4): J^T f, damping, limits, steering, repulsion."""
+"""Schemas, MoveRobot (paper 4.1-4.4) and the rate chain after it: J^T f, damping,
+limits, steering, repulsion, and the extensions that reshape the rates."""
 
 import numpy as np
 import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
 from pydrake.systems.primitives import ConstantVectorSource
 
 from mmdrake.core.damping import PiecewiseLinear
 from mmdrake.core.integrator import SynchroDriveIntegrator
-from mmdrake.core.move_robot import MoveRobot
+from mmdrake.core.move_robot import MoveRobot, SpeedLimits
 from mmdrake.core.pseudo_wrench import PseudoWrenches
 from mmdrake.core.robot import (
     BASE_RADIUS,
@@ -19,7 +20,10 @@ from mmdrake.core.robot import (
     horizontal_reach,
     make_robot_plant,
 )
-from mmdrake.core.schemas import waist_detour
+from mmdrake.extensions.force_steering import FEEDFORWARD, ForceSteering
+from mmdrake.extensions.standoff import SLACK
+from mmdrake.extensions.unwind import waist_detour
+from mmdrake.pilot.commanded_base import CommandedBase
 from mmdrake.sim.builder import build_diagram
 from mmdrake.sim.config import scenario_from_data
 
@@ -86,8 +90,8 @@ def test_base_share_maps_onto_the_synchro_drive(robot):
     np.testing.assert_allclose(tau[2:], 0.0, atol=1e-12)  # no arm torque from the base
 
 
-def _eval_move_robot(robot, q, wrenches, damping, mode="scale"):
-    move = MoveRobot(robot, len(wrenches), speed_limits=mode)
+def _eval_move_robot(robot, q, wrenches, damping):
+    move = MoveRobot(robot, len(wrenches))
     ctx = move.CreateDefaultContext()
     move.GetInputPort("position").FixValue(ctx, q)
     move.GetInputPort("damping").FixValue(ctx, damping)
@@ -112,8 +116,17 @@ def test_rates_are_pseudo_torques_over_damping_and_schemas_sum(robot):
     np.testing.assert_allclose(tau, tau_a + tau_b, atol=1e-12)  # linear sum (4.2)
 
 
-@pytest.mark.parametrize("mode", ["scale", "clip"])
-def test_speed_limits_are_respected(robot, mode):
+def _eval_rates(system, rates, **inputs):
+    """A rate-chain system's `rates` output for the `rates` in (and other inputs)."""
+    ctx = system.CreateDefaultContext()
+    system.GetInputPort("rates").FixValue(ctx, rates)
+    for name, value in inputs.items():
+        system.GetInputPort(name).FixValue(ctx, value)
+    return system.GetOutputPort("rates").Eval(ctx)
+
+
+def test_speed_limits_are_respected(robot):
+    limits = SpeedLimits(robot)
     rng = np.random.default_rng(11)
     for _ in range(20):
         q = random_q(robot, rng)
@@ -121,30 +134,35 @@ def test_speed_limits_are_respected(robot, mode):
         w.force *= 100
         w.steer = 50.0
         damping = np.ones(7)
-        rates, tau, move = _eval_move_robot(robot, q, [w], damping, mode)
+        raw_rates, tau, move = _eval_move_robot(robot, q, [w], damping)
+        rates = _eval_rates(limits, raw_rates)
+        np.testing.assert_array_equal(limits.limit(raw_rates), rates)
         assert np.all(np.abs(rates) <= robot.rate_limits * (1 + 1e-12))
-        if mode == "scale":
-            # Drive and arm scaled by one factor: the direction of tau/c is kept.
-            raw = (tau / damping)[1:]
-            j = np.argmax(np.abs(raw))
-            np.testing.assert_allclose(rates[1:], raw * (rates[1:][j] / raw[j]),
-                                       rtol=1e-9, atol=1e-15)
-            assert np.max(np.abs(rates[1:]) / robot.rate_limits[1:]) == pytest.approx(1.0)
+        # Drive and arm scaled by one factor: the direction of tau/c is kept.
+        raw = (tau / damping)[1:]
+        j = np.argmax(np.abs(raw))
+        np.testing.assert_allclose(rates[1:], raw * (rates[1:][j] / raw[j]),
+                                   rtol=1e-9, atol=1e-15)
+        assert np.max(np.abs(rates[1:]) / robot.rate_limits[1:]) == pytest.approx(1.0)
 
 
 def _built(data, method="paper"):
     """A diagram of the paper's method (or `method`) for the scenario data."""
-    data = dict(data)
-    data["controller"] = {"method": method, **data.get("controller", {})}
-    return build_diagram(scenario_from_data(data, "test"))
+    return build_diagram(scenario_from_data({"method": method, **data}, "test"))
 
 
 def _eval(built, q, port):
+    """An output port's value with the robot at q: `port` a (system, port name)
+    or an OutputPort (for example `built.rates`, the rates the integrator gets)."""
     ctx = built.diagram.CreateDefaultContext()
     built.integrator.GetMyMutableContextFromRoot(ctx).get_mutable_discrete_state(
         0).SetFromVector(q)
-    system, name = port
-    return system.GetOutputPort(name).Eval(system.GetMyContextFromRoot(ctx))
+    if isinstance(port, OutputPort):
+        system, port = port.get_system(), port
+    else:
+        system, name = port
+        port = system.GetOutputPort(name)
+    return port.Eval(system.GetMyContextFromRoot(ctx))
 
 
 def test_zero_gain_schemas_contribute_nothing():
@@ -162,6 +180,7 @@ def test_zero_gain_schemas_contribute_nothing():
     live = _built({"obstacles": [ob], "start": {"base_x": 1.0}})
     assert len(_eval(live, q, (live.avoid, "wrenches"))) > 0
     np.testing.assert_array_equal(_eval(built, q, (built.move_robot, "rates")), 0.0)
+    np.testing.assert_array_equal(_eval(built, q, built.rates), 0.0)
 
 
 def test_steering_torque_turns_the_wheels_toward_the_goal():
@@ -171,7 +190,7 @@ def test_steering_torque_turns_the_wheels_toward_the_goal():
     q = built.start_positions()
     w = _eval(built, q, (built.move_to_goal, "wrenches"))
     assert w.steer == pytest.approx(np.pi / 2)
-    rates = _eval(built, q, (built.move_robot, "rates"))
+    rates = _eval(built, q, built.rates)
     assert rates[RATES.index("steer")] > 0
     q[built.robot.q_index["steer"]] = 2.5  # past the goal's line: turn back
     assert _eval(built, q, (built.move_to_goal, "wrenches")).steer < 0
@@ -187,7 +206,7 @@ def test_goal_reached_halts_the_robot():
     near = _built({"goal": (tip + [0.01, 0, 0]).tolist()})
     w = _eval(near, q, (near.move_to_goal, "wrenches"))
     assert w.halt
-    np.testing.assert_array_equal(_eval(near, q, (near.move_robot, "rates")), 0.0)
+    np.testing.assert_array_equal(_eval(near, q, near.rates), 0.0)
 
 
 def test_repulsion_uses_signed_distance_and_pushes_away():
@@ -260,11 +279,15 @@ def test_standoff_pushes_a_crowding_base_out_to_the_arms_reach():
     """Near a low goal the base is pushed straight away, with the documented ramp,
     and left alone once it is as far as the reach less the slack."""
     goal = [2.0, 2.0, 0.5]
-    r_star = horizontal_reach(goal[2]) - 0.05
+    assert SLACK == 0.05
+    r_star = horizontal_reach(goal[2]) - SLACK
     for r, expected in ((0.2, 1.0), (r_star - 0.05, 0.5), (r_star + 0.05, 0.0)):
         built = _built({"start": {"base_x": float(2.0 - r), "base_y": 2.0}, "goal": goal},
                        "default")
-        w = _eval(built, built.start_positions(), (built.move_to_goal, "wrenches"))
+        # Its own system, whose wrenches follow move-to-goal's into MoveRobot.
+        standoff = built.systems["standoff"]
+        assert built.schemas.index(standoff) == built.schemas.index(built.move_to_goal) + 1
+        w = _eval(built, built.start_positions(), (standoff, "wrenches"))
         rows = [row for row in w if row.source == "standoff"]
         if expected == 0.0:
             assert not rows
@@ -302,11 +325,17 @@ def test_waist_detour_turns_the_long_way_only_across_the_blind_sector(robot):
                               "shoulder": 0.8},
                     "goal": [2.5 + 0.5 * float(np.cos(2.9)), 2.5 + 0.5 * float(np.sin(2.9)),
                              0.8],
-                    "controller": {"pilot": {"enabled": False}}}, "default")
-    w = _eval(built, built.start_positions(), (built.move_to_goal, "wrenches"))
-    turret = [row for row in w if row.source == "unwind" and row.torque[2] > 0]
+                    "pilot": {"enabled": False}}, "default")
+    q = built.start_positions()
+    unwind = _eval(built, q, (built.systems["unwind"], "wrenches"))
+    turret = [row for row in unwind if row.source == "unwind" and row.torque[2] > 0]
     assert len(turret) == 1  # +z on the turret (no pilot to gate it: always on)
-    tau = built.move_robot.rate_pseudo_torques(built.start_positions(), w)
+    # With the tip's pull (and the standoff's push) it follows in the sum.
+    w = PseudoWrenches.concatenate([
+        _eval(built, q, (built.systems[name], "wrenches"))
+        for name in ("move_to_goal", "standoff", "unwind")])
+    assert "goal" in w.source
+    tau = built.move_robot.rate_pseudo_torques(q, w)
     assert tau[RATES.index("waist")] > 0  # the long way, despite the tip's pull
 
 
@@ -320,16 +349,16 @@ def test_circulation_zero_is_off_with_the_pilot_on_until_it_follows_a_boundary()
 
     def circulation(c, scale, repulsion=1.0):
         built = _built({"obstacles": [ob], "start": {"base_x": 1.0},
-                        "controller": {"avoid_obstacles": {"circulation": c}}},
-                       method="default")
+                        "extensions": {"circulation": c}}, method="default")
+        circ = built.systems["circulation"]  # there with the pilot, even at 0
         ctx = built.diagram.CreateDefaultContext()
         built.integrator.GetMyMutableContextFromRoot(ctx).get_mutable_discrete_state(
             0).SetFromVector(built.start_positions())
-        avoid_ctx = built.avoid.GetMyMutableContextFromRoot(ctx)
-        avoid_ctx.get_mutable_discrete_state(0).SetFromVector([1.0])  # a sense chosen
-        built.avoid.GetInputPort("circulation_scale").FixValue(avoid_ctx, [scale])
-        built.avoid.GetInputPort("repulsion_scale").FixValue(avoid_ctx, [repulsion])
-        w = built.avoid.GetOutputPort("wrenches").Eval(avoid_ctx)
+        circ_ctx = circ.GetMyMutableContextFromRoot(ctx)
+        circ_ctx.get_mutable_discrete_state(0).SetFromVector([1.0])  # a sense chosen
+        circ.GetInputPort("circulation_scale").FixValue(circ_ctx, [scale])
+        circ.GetInputPort("repulsion_scale").FixValue(circ_ctx, [repulsion])
+        w = circ.GetOutputPort("wrenches").Eval(circ_ctx)
         rows = [i for i, s in enumerate(w.source) if s == "circulation"]
         return np.linalg.norm(w.force[rows[0]]) if rows else 0.0
 
@@ -370,6 +399,36 @@ def _base_force(robot, angle, magnitude=0.1):
                                   0.0]], torque=[[0.0, 0.0, 0.0]])
 
 
+class _BaseForce(LeafSystem):
+    """A user schema: a constant pseudo-force on the base along +x."""
+
+    def __init__(self, robot, magnitude):
+        super().__init__()
+        wrenches = _base_force(robot, 0.0, magnitude)
+        self.DeclareAbstractOutputPort(
+            "wrenches", lambda: AbstractValue.Make(PseudoWrenches()),
+            lambda ctx, out: out.set_value(wrenches))
+
+
+def _first_logged_row(steer, magnitude):
+    """The run monitor's first row (q_0 and what is commanded from it) for a
+    diagram whose only pseudo-force is `magnitude` on the base along x, with force
+    steering, damping 2 on every rate, and the wheels at `steer`."""
+    data = {"start": {"steer": float(steer)}, "pilot": {"enabled": False},
+            "controller": {"move_to_goal": {"gain": 0.0, "steer_gain": 0.0},
+                           "damping": {name: {"values": [2.0]} for name in RATES}},
+            "extensions": {"standoff": 0.0, "unwind": 0.0, "joint_limits": 0.0,
+                           "avoid_self": 0.0}}
+    built = build_diagram(scenario_from_data({"method": "default", **data}, "test"),
+                          extra_schemas=[lambda bc: _BaseForce(bc.robot, magnitude)])
+    assert "force_steering" in built.systems
+    simulator = Simulator(built.diagram)
+    simulator.Initialize()  # publishes the first row, at t = 0
+    traj = built.monitor.trajectory()
+    assert len(traj["t"]) == 1
+    return traj["drive_speeds"][0], traj["rates"][0]
+
+
 @pytest.mark.parametrize("steer,wheels_stage", [(0.0, 0.25), (np.pi / 3, 0.125),
                                                 (-2 * np.pi / 3, 0.125)])
 def test_drive_speeds_split_the_speed_by_stage(robot, steer, wheels_stage):
@@ -377,21 +436,31 @@ def test_drive_speeds_split_the_speed_by_stage(robot, steer, wheels_stage):
     (either way along the line), then after the speed limits, capped at the
     drive's limit: a force of 0.5 along x with drive damping 2 asks for 0.25 m/s,
     wheels 60 degrees off it get half of that, and a force of 5 is capped."""
-    q = robot.default_positions()
-    q[robot.q_index["steer"]] = steer
-    move = MoveRobot(robot, 1, steering="force")
-    ctx = move.CreateDefaultContext()
-    move.GetInputPort("position").FixValue(ctx, q)
-    move.GetInputPort("damping").FixValue(ctx, np.full(7, 2.0))
-    move.GetInputPort("wrenches_0").FixValue(ctx, _base_force(robot, 0.0, 0.5))
-    speeds = move.GetOutputPort("drive_speeds").Eval(ctx)
+    speeds, rates = _first_logged_row(steer, 0.5)
     assert speeds == pytest.approx([0.25, wheels_stage, wheels_stage, wheels_stage])
-    assert abs(move.GetOutputPort("rates").Eval(ctx)[1]) == pytest.approx(speeds[3])
-    move.GetInputPort("wrenches_0").FixValue(ctx, _base_force(robot, 0.0, 5.0))
+    assert abs(rates[1]) == pytest.approx(speeds[3])
     top = robot.rate_limits[1]
-    speeds = move.GetOutputPort("drive_speeds").Eval(ctx)
+    speeds, _ = _first_logged_row(steer, 5.0)
     assert speeds[0] == pytest.approx(top)
     assert speeds[1] == pytest.approx(min(top, 2.5 * abs(np.cos(steer))))
+
+
+def _move_robot_outputs(robot, q, wrenches, damping):
+    """MoveRobot's rates and base pseudo-forces for one bundle of wrenches."""
+    move = MoveRobot(robot, 1)
+    ctx = move.CreateDefaultContext()
+    move.GetInputPort("position").FixValue(ctx, q)
+    move.GetInputPort("damping").FixValue(ctx, damping)
+    move.GetInputPort("wrenches_0").FixValue(ctx, wrenches)
+    return (move.GetOutputPort("rates").Eval(ctx),
+            move.GetOutputPort("base_pseudo_forces").Eval(ctx))
+
+
+def _force_steered(robot, q, wrenches, damping, **kwargs):
+    """ForceSteering's rates after MoveRobot's, for one bundle of wrenches."""
+    rates, base = _move_robot_outputs(robot, q, wrenches, damping)
+    return _eval_rates(ForceSteering(robot, **{"gain": 2.0, "period": 0.01, **kwargs}),
+                       rates, position=q, damping=damping, base_pseudo_forces=base)
 
 
 @pytest.mark.parametrize("first,second", [(0.3, 0.302), (np.pi / 2 - 0.001,
@@ -400,22 +469,27 @@ def test_steering_feedforward_adds_the_rate_of_the_force_line(robot, first, seco
     """Steering rate = k * (line - steer) / c + ff * (line - last line) / period,
     the line's change folded: a line at pi/2 - 0.001 then at -pi/2 + 0.001 turned by
     0.002 rad, not by pi."""
+    assert FEEDFORWARD == 1.0
     q = robot.default_positions()
     q[robot.q_index["steer"]] = first  # the wheels on the first line
+    damping = np.ones(7)
     rates = {}
-    for ff in (0.0, 1.0):
-        move = MoveRobot(robot, 1, steering="force", force_steer_gain=2.0,
-                         steer_feedforward=ff, period=0.01)
-        ctx = move.CreateDefaultContext()
-        move.GetInputPort("position").FixValue(ctx, q)
-        move.GetInputPort("damping").FixValue(ctx, np.ones(7))
-        move.GetInputPort("wrenches_0").FixValue(ctx, _base_force(robot, first))
-        if ff:
-            ctx.SetDiscreteState(move.EvalUniquePeriodicDiscreteUpdate(ctx).value())
-        move.GetInputPort("wrenches_0").FixValue(ctx, _base_force(robot, second))
-        rates[ff] = move.GetOutputPort("rates").Eval(ctx)[0]
+    for ff in (0.0, FEEDFORWARD):
+        steering = ForceSteering(robot, gain=2.0, feedforward=ff, period=0.01)
+        ctx = steering.CreateDefaultContext()
+        for name, value in (("position", q), ("damping", damping)):
+            steering.GetInputPort(name).FixValue(ctx, value)
+        for angle in (first, second):
+            move_rates, base = _move_robot_outputs(robot, q, _base_force(robot, angle),
+                                                   damping)
+            steering.GetInputPort("rates").FixValue(ctx, move_rates)
+            steering.GetInputPort("base_pseudo_forces").FixValue(ctx, base)
+            if ff and angle == first:
+                ctx.SetDiscreteState(
+                    steering.EvalUniquePeriodicDiscreteUpdate(ctx).value())
+        rates[ff] = steering.GetOutputPort("rates").Eval(ctx)[0]
     assert rates[0.0] == pytest.approx(2.0 * 0.002, rel=1e-6)
-    assert rates[1.0] - rates[0.0] == pytest.approx(0.002 / 0.01, rel=1e-9)
+    assert rates[FEEDFORWARD] - rates[0.0] == pytest.approx(0.002 / 0.01, rel=1e-9)
 
 
 class _TurningForce(LeafSystem):
@@ -430,21 +504,29 @@ class _TurningForce(LeafSystem):
 
 
 def _wheel_lag(robot, ff, rate=0.5, duration=2.0):
-    """How far the wheels trail a turning force after `duration` (rad)."""
+    """How far the wheels trail a turning force after `duration` (rad): MoveRobot,
+    force steering and the speed limits, as the diagram chains them."""
     builder = DiagramBuilder()
     force = builder.AddSystem(_TurningForce(robot, rate))
-    move = builder.AddSystem(MoveRobot(robot, 1, steering="force", force_steer_gain=2.0,
-                                       steer_feedforward=ff, period=0.01))
+    move = builder.AddSystem(MoveRobot(robot, 1))
+    steering = builder.AddSystem(ForceSteering(robot, gain=2.0, feedforward=ff,
+                                               period=0.01))
+    limits = builder.AddSystem(SpeedLimits(robot))
     integrator = builder.AddSystem(SynchroDriveIntegrator(robot, 0.01))
     damping = builder.AddSystem(ConstantVectorSource(np.ones(7)))
+    position = integrator.GetOutputPort("position")
     builder.Connect(force.get_output_port(), move.GetInputPort("wrenches_0"))
-    builder.Connect(damping.get_output_port(), move.GetInputPort("damping"))
-    builder.Connect(integrator.GetOutputPort("position"), move.GetInputPort("position"))
-    builder.Connect(move.GetOutputPort("rates"), integrator.GetInputPort("rates"))
+    for system in (move, steering):
+        builder.Connect(damping.get_output_port(), system.GetInputPort("damping"))
+        builder.Connect(position, system.GetInputPort("position"))
+    builder.Connect(move.GetOutputPort("rates"), steering.GetInputPort("rates"))
+    builder.Connect(move.GetOutputPort("base_pseudo_forces"),
+                    steering.GetInputPort("base_pseudo_forces"))
+    builder.Connect(steering.GetOutputPort("rates"), limits.GetInputPort("rates"))
+    builder.Connect(limits.GetOutputPort("rates"), integrator.GetInputPort("rates"))
     simulator = Simulator(builder.Build())
     simulator.AdvanceTo(duration)
-    q = integrator.GetOutputPort("position").Eval(
-        integrator.GetMyContextFromRoot(simulator.get_context()))
+    q = position.Eval(integrator.GetMyContextFromRoot(simulator.get_context()))
     return rate * duration - q[robot.q_index["steer"]]
 
 
@@ -452,32 +534,25 @@ def test_steering_feedforward_keeps_the_wheels_on_a_turning_force(robot):
     """Proportional steering trails a force turning at w by w * c / k (0.25 rad
     here); with the feed-forward the wheels keep within a step or two of it."""
     assert _wheel_lag(robot, 0.0) == pytest.approx(0.5 / 2.0, rel=0.05)
-    assert abs(_wheel_lag(robot, 1.0)) < 0.5 * 0.01 * 3
+    assert abs(_wheel_lag(robot, FEEDFORWARD)) < 0.5 * 0.01 * 3
 
 
 def test_a_commanded_base_replaces_the_base_rates_and_leaves_the_arm_to_the_schemas(robot):
     """With `base_command` on, the steering rate and the drive speed are the
     command's (then limited), whatever the base's pseudo-force; the arm's rates are
-    still tau / c. Off (third entry 0), the rates are those without the input."""
+    still tau / c. Off (third entry 0), the rates are those without the command."""
     q = robot.default_positions()
     wrenches = PseudoWrenches.concatenate([
         _base_force(robot, 0.3, 0.8),
         PseudoWrenches(body=[robot.tip_body], p_BP=robot.p_BTip.reshape(1, 3),
                        force=[[0.2, -0.4, 0.3]], torque=np.zeros((1, 3)))])
-    plain = MoveRobot(robot, 1, steering="force")
-    commanded = MoveRobot(robot, 1, steering="force", base_command=True)
-    rates = {}
-    for name, move, command in (("plain", plain, None),
-                                ("off", commanded, [0.9, -0.7, 0.0]),
-                                ("on", commanded, [0.9, -0.7, 1.0]),
-                                ("fast", commanded, [5.0, 3.0, 1.0])):
-        ctx = move.CreateDefaultContext()
-        move.GetInputPort("position").FixValue(ctx, q)
-        move.GetInputPort("damping").FixValue(ctx, np.full(7, 2.0))
-        move.GetInputPort("wrenches_0").FixValue(ctx, wrenches)
-        if command is not None:
-            move.GetInputPort("base_command").FixValue(ctx, command)
-        rates[name] = move.GetOutputPort("rates").Eval(ctx)
+    steered = _force_steered(robot, q, wrenches, np.full(7, 2.0))
+    limits, commanded = SpeedLimits(robot), CommandedBase()
+    rates = {"plain": _eval_rates(limits, steered)}
+    for name, command in (("off", [0.9, -0.7, 0.0]), ("on", [0.9, -0.7, 1.0]),
+                          ("fast", [5.0, 3.0, 1.0])):
+        rates[name] = _eval_rates(limits, _eval_rates(commanded, steered,
+                                                      base_command=command))
     assert np.array_equal(rates["off"], rates["plain"])
     assert rates["on"][:2] == pytest.approx([0.9, -0.7])
     assert rates["on"][2:] == pytest.approx(rates["plain"][2:])

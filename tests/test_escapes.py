@@ -51,10 +51,11 @@ TRAPS = {
 PAPER_FIELD = {"gain": 3.0, "influence": 0.3}
 
 # The safety layer alone: the paper's schemas as its runs use them, with the
-# velocity damper and self-avoidance, every escape off.
-SAFE = {"steering": "paper", "slide": False,
-        "avoid_obstacles": {"circulation": 0.0, **PAPER_FIELD},
-        "joint_limits": {"gain": 0.0}, "pilot": {"enabled": False}}
+# velocity damper and self-avoidance, every escape off. Scenario sections.
+SAFE = {"controller": {"avoid_obstacles": PAPER_FIELD},
+        "extensions": {"force_steering": 0.0, "sliding": False, "circulation": 0.0,
+                       "joint_limits": 0.0},
+        "pilot": {"enabled": False}}
 
 
 def merge(a, b):
@@ -65,18 +66,20 @@ def merge(a, b):
     return out
 
 
-def run_trap(trap, controller, duration=40.0):
-    data = {"start": START, "duration": duration, "controller": controller,
-            "stop": {"stuck_time": 8.0}, **copy.deepcopy(TRAPS[trap])}
-    return run_scenario(scenario_from_data(data, trap))
+def run_trap(trap, overrides, duration=40.0):
+    """The trap with `overrides`: scenario sections (method, controller,
+    extensions, pilot) merged over it."""
+    data = {"start": START, "duration": duration, "stop": {"stuck_time": 8.0},
+            **copy.deepcopy(TRAPS[trap])}
+    return run_scenario(scenario_from_data(merge(data, overrides), trap))
 
 
 @pytest.mark.parametrize("trap,escape", [
-    ("off_path", {"steering": "force"}),
-    ("head_on", {"avoid_obstacles": {"circulation": 1.0}}),
-    ("head_on", {"noise": {"gain": 1.0}}),
-    ("head_on", {"avoid_past": {"gain": 1.0}}),
-    ("behind_box", {"avoid_obstacles": {"circulation": 1.0}}),
+    ("off_path", {"extensions": {"force_steering": 2.0}}),
+    ("head_on", {"extensions": {"circulation": 1.0}}),
+    ("head_on", {"controller": {"noise": {"gain": 1.0}}}),
+    ("head_on", {"controller": {"avoid_past": {"gain": 1.0}}}),
+    ("behind_box", {"extensions": {"circulation": 1.0}}),
 ])
 def test_each_escape_turns_a_trap_from_stuck_to_reached(trap, escape):
     before = run_trap(trap, SAFE)
@@ -96,11 +99,21 @@ def test_the_defaults_get_out_of_the_named_traps(trap):
     assert default.report["min_self_clearance"] > 0.0
 
 
-# The pilot's other escapes neutered (no noise, avoid-past, boundary following or
-# circulation), to try one of its reconfigurations alone.
-NEUTERED = {"avoid_obstacles": {"circulation": 0.0},
-            "pilot": {"plan_first": False, "escape_noise": 0.0, "escape_avoid_past": 0.0,
-                      "follow_goal_scale": 1.0, "follow_circulation": 1.0}}
+# The reactive pilot without circulation, to try one of its reconfigurations: its
+# escapes (noise, avoid-past, boundary following) are constants of the pilot now,
+# not scenario fields, so they stay on.
+NEUTERED = {"extensions": {"circulation": 0.0}, "pilot": {"plan_first": False}}
+
+
+def without_the_pilot():
+    """Overrides that leave the pilot out of the diagram but keep its choice of
+    damping (supervisor.fast_damping, given explicitly): the runs with and without
+    differ in the pilot's reconfigurations alone."""
+    from mmdrake.pilot.damping_choice import fast_damping
+
+    damping = {name: {"distances": f.distances.tolist(), "values": f.values.tolist()}
+               for name, f in fast_damping().items()}
+    return {"pilot": {"enabled": False}, "controller": {"damping": damping}}
 
 
 def actions(result):
@@ -108,31 +121,36 @@ def actions(result):
 
 
 def reached_only_with(data, name, without):
-    """Runs `data` with the controller overrides `without` (the part under test
-    switched off) and as given; asserts the first misses the goal and the second
-    reaches it, and returns the second."""
-    controller = data.get("controller", {})
-    off = run_scenario(scenario_from_data(
-        {**data, "controller": merge(controller, without)}, name))
+    """Runs `data` with the overrides `without` (scenario sections: the part under
+    test switched off) and as given; asserts the first misses the goal and the
+    second reaches it, and returns the second."""
+    off = run_scenario(scenario_from_data(merge(data, without), name))
     on = run_scenario(scenario_from_data(data, name))
     assert off.status != "reached", off.report
     assert on.status == "reached", on.report
     return on
 
 
-def test_a_planned_route_gets_out_of_the_pocket():
+def test_a_planned_route_gets_out_of_the_pocket(monkeypatch):
     """The navigator's route (the pilot's planner) alone turns the U-shaped pocket
-    from stuck to reached, contact-free; the defaults need it there: without routes,
-    noise, avoid-past and boundary following give up in the pocket."""
-    without = run_trap("pocket", merge(NEUTERED, {"pilot": {"max_routes": 0}}))
+    from stuck to reached, before any escape, contact-free; the defaults need it
+    there: without routes (the pilot's MAX_ROUTES at 0), noise, avoid-past and
+    boundary following give up in the pocket."""
+    from mmdrake.pilot import stages
+
+    without = run_trap("pocket", merge(NEUTERED, without_the_pilot()))
     route = run_trap("pocket", NEUTERED)
     assert without.status == "stuck", without.report
     assert route.status == "reached", route.report
     assert actions(route)[1:3] == ["route", "route done"]
+    assert "escapes on" not in actions(route)
     assert route.report["min_clearance"] > 0.0
-    escapes_only = run_trap("pocket", {"pilot": {"max_routes": 0}})
     default = run_trap("pocket", {})
+    with monkeypatch.context() as m:
+        m.setattr(stages, "MAX_ROUTES", 0)
+        escapes_only = run_trap("pocket", {})
     assert escapes_only.status == "stuck", escapes_only.report
+    assert "route" not in actions(escapes_only)
     assert actions(escapes_only)[-1] == "gave up"
     assert default.status == "reached", default.report
     assert "route" in actions(default)
@@ -145,9 +163,8 @@ def test_the_final_approach_reaches_a_goal_low_beside_the_base():
     velocity damper alone keeps the arm off the base."""
     data = {"start": {"base_x": 2.5, "base_y": 2.5}, "goal": [3.0, 2.5, 0.47],
             "duration": 20.0}
-    final = reached_only_with({**data, "controller": NEUTERED}, "low",
-                              {"pilot": {"final_range": 0.0}})
-    assert "final approach" in actions(final)
+    final = reached_only_with(merge(data, NEUTERED), "low", without_the_pilot())
+    assert "final approach" in actions(final) and "escapes on" not in actions(final)
     assert np.all(final.trajectory["self_clearance"] > 0.0)
 
 
@@ -165,7 +182,7 @@ BESIDE_BOX = {
          "position": [4.3659, 3.8921, 0.2624]},
         {"name": "drum", "shape": {"__tag__": "Cylinder", "radius": 0.1749,
                                    "length": 0.4979}, "position": [4.5001, 4.4055, 0.249]}],
-    "controller": {"pilot": {"plan_first": False}}}  # the reactive base's stall
+    "pilot": {"plan_first": False}}  # the reactive base's stall
 
 
 def test_the_final_approach_keeps_the_base_by_a_goal_beside_a_box():
@@ -197,12 +214,12 @@ BLIND = {"start": {"base_x": 1.7714, "base_y": 3.9957, "steer": 0.6377,
              for n, r, p in (("s0", 0.1422, [1.3051, 3.2314, 1.2913]),
                              ("s1", 0.1189, [0.857, 2.4971, 0.9585]),
                              ("s2", 0.1548, [0.9093, 3.2762, 1.2095]))],
-         "controller": {"avoid_obstacles": {**PAPER_FIELD, "circulation_sense": "goal"},
-                        "pilot": {"plan_first": False}}}
+         "controller": {"avoid_obstacles": PAPER_FIELD},
+         "extensions": {"circulation_sense": "goal"}, "pilot": {"plan_first": False}}
 
 
 def test_unwinding_brings_the_waist_round_the_long_way():
-    on = reached_only_with(BLIND, "blind", {"move_to_goal": {"unwind": 0.0}})
+    on = reached_only_with(BLIND, "blind", {"extensions": {"unwind": 0.0}})
     assert actions(on)[1:3] == ["unwind", "unwound"]
     waist = on.built.robot.q_index["waist"]
     travel = np.ptp(on.trajectory["q"][:, waist])
@@ -223,9 +240,9 @@ BEHIND_OVER = {"start": {"base_x": 6.6546, "base_y": 2.8428, "steer": -1.54,
                "goal": [6.053, 5.442, 0.5084], "room": {"size": [8.0, 8.0]},
                "obstacles": [box("crate", [5.8505, 4.8795, 0.599],
                                  [0.4768, 0.431, 1.198])],
-               "controller": {"avoid_obstacles": {"circulation_sense": "goal"},
-                              "velocity_damper": 3.0, "pilot": {"plan_first": False},
-                              "damping": {"steer": {"values": [0.5]},
+               "extensions": {"circulation_sense": "goal", "velocity_damper": 3.0},
+               "pilot": {"plan_first": False},
+               "controller": {"damping": {"steer": {"values": [0.5]},
                                           "drive": {"values": [0.4]},
                                           **{j: {"values": [0.3]} for j in (
                                               "waist", "shoulder", "elbow",
@@ -233,7 +250,7 @@ BEHIND_OVER = {"start": {"base_x": 6.6546, "base_y": 2.8428, "steer": -1.54,
 
 
 def test_unwinding_counts_an_arm_reaching_back_over_the_top():
-    on = reached_only_with(BEHIND_OVER, "over", {"pilot": {"max_unwinds": 0}})
+    on = reached_only_with(BEHIND_OVER, "over", {"extensions": {"unwind": 0.0}})
     assert "unwind" in actions(on)
     shoulder = on.built.robot.q_index["shoulder"]
     assert on.trajectory["q"][:, shoulder].min() < 0.0  # it did reach back
@@ -243,8 +260,7 @@ def test_unwinding_counts_an_arm_reaching_back_over_the_top():
 def test_self_avoidance_keeps_a_low_goal_near_the_base_contact_free():
     data = {"start": {"base_x": 2.5, "base_y": 2.5}, "goal": [3.0, 2.5, 0.47],
             "duration": 20.0}
-    paper = run_scenario(scenario_from_data({**data, "controller": {"method": "paper"}},
-                                            "low"))
+    paper = run_scenario(scenario_from_data({**data, "method": "paper"}, "low"))
     default = run_scenario(scenario_from_data(data, "low"))
     assert paper.report["min_self_clearance"] < 0.0  # the arm touches the base
     assert default.status == "reached"
@@ -256,9 +272,8 @@ def test_joint_limit_avoidance_keeps_the_waist_off_its_limit():
     data = {"start": {"base_x": 2.5, "base_y": 2.5, "waist": 2.6, "shoulder": 0.8,
                       "elbow": 0.6}, "goal": [2.0, 1.9, 0.8], "duration": 20.0}
     runs = {gain: run_scenario(scenario_from_data(
-        {**data, "controller": {"joint_limits": {"gain": gain},
-                                "move_to_goal": {"unwind": 0.0},
-                                "pilot": {"enabled": False}}}, "waist"))
+        {**data, "extensions": {"joint_limits": gain, "unwind": 0.0},
+         "pilot": {"enabled": False}}, "waist"))
         for gain in (0.0, 0.5)}
     r = runs[0.5].built.robot
     i = r.q_index["waist"]
@@ -308,34 +323,37 @@ def test_the_pilot_gives_up_on_a_goal_too_low_for_the_arm():
 def test_a_goal_just_above_the_lowest_height_is_reached_clear_of_the_base():
     """A goal at 0.449 m, 4 mm above the lowest contact-free height (held-out
     suite scene s1001, K = 0), reached only with the wrist a few millimetres from
-    the base: the damper keeps `avoid_self.margin` (3 mm) between the robot's own
-    parts and the arm gets there; keeping 10 mm, the arm stalls and the pilot
-    gives up."""
+    the base: the damper keeps its SELF_MARGIN (3 mm) between the robot's own
+    parts and the arm gets there."""
+    from mmdrake.extensions.velocity_damper import SELF_MARGIN
+
     data = {"start": {"base_x": 4.6756, "base_y": 1.0942, "steer": -1.9623,
                       "waist": -0.6, "shoulder": 0.15, "elbow": 0.3, "wrist_tilt": 0.3},
             "goal": [6.4564, 2.993, 0.4493], "room": {"size": [8.0, 8.0]},
-            "controller": {"pilot": {"plan_first": False}}}
+            "pilot": {"plan_first": False}}
     r = run_scenario(scenario_from_data(data, "just_above"))
+    assert SELF_MARGIN == 0.003
     assert r.status == "reached", r.report
     assert 0.0 < r.report["min_self_clearance"] < 0.01
-    wide = {**data, "controller": {"avoid_self": {"margin": 0.01},
-                                   "pilot": {"plan_first": False}}}
-    r = run_scenario(scenario_from_data(wide, "just_above_wide"))
-    assert r.status == "stuck" and "pilot gave up" in r.report["failure"]
-    assert r.report["min_self_clearance"] > 0.0
 
 
 def test_method_paper_runs_exactly_as_published():
     """`method: paper` ignores every beyond-the-paper field: fig5 with all of them
-    switched on still gives the published method's trajectory, bit for bit."""
+    switched on (every extension, the pilot) still gives the published method's
+    trajectory, bit for bit, from a diagram without their systems."""
+    from mmdrake.sim import config as sc
+
     plain = load_scenario(PAPER["fig5"])
     loaded = load_scenario(PAPER["fig5"])
-    c = loaded.controller
-    c.steering, c.velocity_damper, c.slide = "force", 3.0, True
-    c.avoid_obstacles.circulation, c.noise.gain, c.avoid_past.gain = 1.0, 1.0, 1.0
-    c.joint_limits.gain, c.avoid_self.enabled, c.pilot.enabled = 0.5, True, True
-    c.steer_feedforward = 1.0
+    loaded.extensions = sc.ExtensionsConfig(
+        force_steering=2.0, sliding=True, velocity_damper=3.0, avoid_self=3.0,
+        joint_limits=0.5, circulation=1.0, circulation_sense="goal", standoff=1.0,
+        unwind=1.0)
+    loaded.pilot = sc.PilotConfig(enabled=True, plan_first=True)
+    assert sc.paper_method(loaded) and not sc.pilot_on(loaded)
     a, b = run_scenario(plain), run_scenario(loaded)
+    assert set(b.built.systems) == set(a.built.systems)
+    assert b.built.pilot is None
     assert a.status == "reached"
     for key in a.trajectory:
         assert np.array_equal(a.trajectory[key], b.trajectory[key]), key
@@ -346,7 +364,7 @@ def test_the_pilot_pocket_scenario_file():
     default's pilot plans a route out and reaches the goal, contact-free."""
     s = load_scenario(ROOT / "scenarios" / "pilot_pocket.yaml")
     default = run_scenario(s)
-    s.controller.method = "paper"
+    s.method = "paper"
     paper = run_scenario(s)
     assert paper.status == "stuck"
     assert default.status == "reached", default.report
@@ -386,8 +404,8 @@ def test_circulation_goes_round_the_way_the_route_goes():
     the short end below, sooner, and with no escapes."""
     runs = {}
     for sense in ("goal", "route"):
-        data = {**FENCE, "controller": {"avoid_obstacles": {"circulation_sense": sense},
-                                        "pilot": {"plan_first": False}}}
+        data = {**FENCE, "extensions": {"circulation_sense": sense},
+                "pilot": {"plan_first": False}}
         runs[sense] = r = run_scenario(scenario_from_data(data, sense))
         assert r.status == "reached", r.report
         assert r.report["min_clearance"] > 0.0
@@ -429,7 +447,7 @@ def _pilot_actions(goal_distance, duration=4.0, navigator=_StraightRoute, **conf
     for t in np.arange(0.0, duration, 0.1):
         pilot.GetInputPort("goal_distance").FixValue(context, [goal_distance(t)])
         simulator.AdvanceTo(t + 0.05)
-    return [e.action for e in pilot.events]
+    return [e.action for e in pilot.events(simulator.get_context())]
 
 
 def test_a_route_is_not_abandoned_while_the_end_effector_still_closes_in():

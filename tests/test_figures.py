@@ -13,9 +13,9 @@ from PIL import Image
 from mmdrake.core.robot import BASE_RADIUS
 from mmdrake.outputs import figures
 from mmdrake.outputs.figures import geometry
-from mmdrake.outputs.recording import make_meshcat
 from mmdrake.sim.builder import build_diagram
 from mmdrake.sim.config import load_scenario
+from mmdrake.sim.recording import make_meshcat
 from mmdrake.sim.session import simulate
 
 ROOT = Path(__file__).resolve().parents[1]

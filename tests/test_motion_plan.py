@@ -155,8 +155,9 @@ def test_the_pilot_hands_a_stalled_timed_motion_back_to_the_schemas():
         simulator.get_context()))
     assert command[2] == 1.0 and command[1] == pytest.approx(1.0)
     simulator.AdvanceTo(2.5)
-    assert [e.action for e in pilot.events] == ["route", "route stalled"]
-    stalled = pilot.events[1].time
+    events = pilot.events(simulator.get_context())
+    assert [e.action for e in events] == ["route", "route stalled"]
+    stalled = events[1].time
     assert 1.5 <= stalled <= 1.6 + 1e-9
     command = pilot.GetOutputPort("base_command").Eval(context)
     assert list(command) == [0.0, 0.0, 0.0]

@@ -69,8 +69,8 @@ def test_obstacles_bend_the_base_path_and_repel_the_arm(paper_runs, key):
 @pytest.mark.parametrize("key", sorted(PAPER))
 def test_the_run_report_splits_the_time_to_goal(paper_runs, key):
     """`drive_time_split_s`: the base's path at top speed plus the time lost at
-    each MoveRobot stage is the time to goal, to a step; the paper's method has
-    no damper, so it loses nothing there."""
+    each stage of the rate chain is the time to goal, to a step; the paper's
+    method has no damper, so it loses nothing there."""
     from mmdrake.core.robot import DRIVE_SPEED_LIMIT
     from mmdrake.sim.session import SPEED_STAGES
 

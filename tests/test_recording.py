@@ -26,8 +26,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mmdrake.outputs.recording import DEFAULT_FPS, Recorder, make_meshcat, record
+from mmdrake.outputs.files import write_text
 from mmdrake.sim.config import load_scenario
+from mmdrake.sim.recording import DEFAULT_FPS, Recorder, make_meshcat
+from mmdrake.sim.session import run_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 CHROMIUM_FLAGS = [
@@ -190,6 +192,14 @@ def orange_pixels(img: np.ndarray) -> int:
     return int(np.sum((r > 150) & (g > 60) & (g < 170) & (b < 90) & (r - b > 100)))
 
 
+def record(scenario, path: Path):
+    """The session's recorded run of `scenario`, its HTML written to `path`:
+    (RunResult, html)."""
+    result = run_scenario(scenario, record=True)
+    write_text(path, result.html)
+    return result, result.html
+
+
 @pytest.fixture(scope="session")
 def recording(tmp_path_factory):
     """A short recorded run with an obstacle: (html path, run result)."""
@@ -291,7 +301,7 @@ def test_pilot_events_show_in_the_recording(tmp_path):
     from tests.test_escapes import START, TRAPS
 
     data = {"start": START, "duration": 40.0, **TRAPS["pocket"],
-            "controller": {"pilot": {"plan_first": False}}}  # a route after a stall
+            "pilot": {"plan_first": False}}  # a route after a stall
     path = tmp_path / "pocket.html"
     result, _ = record(scenario_from_data(data, "pocket"), path)
     events = {e["action"]: e["time"] for e in result.report["pilot_events"]}
@@ -319,8 +329,8 @@ def test_the_timed_motion_is_drawn_in_the_recording():
     """scenarios/pilot_timed.yaml: the pilot's planned motion of the base is a line
     on the floor of the recording, beside the base's own path, through the planned
     states; a reactive run (`plan_first: false`) has none."""
-    from mmdrake.outputs.recording import add_paths
     from mmdrake.sim.builder import build_diagram
+    from mmdrake.sim.recording import add_paths
     from mmdrake.sim.session import simulate
 
     class Lines:
@@ -340,5 +350,5 @@ def test_the_timed_motion_is_drawn_in_the_recording():
     assert set(drawn["pilot_pocket"].lines) == {"/paths/end_effector", "/paths/base"}
     plan = drawn["pilot_timed"].lines["/paths/planned_base"]
     fresh = build_diagram(load_scenario(root / "scenarios" / "pilot_timed.yaml"))
-    assert np.array_equal(plan[:2].T, fresh.pilot.timed_motion().states[:, :2])
+    assert np.array_equal(plan[:2].T, fresh.pilot.planned_motion.states[:, :2])
     assert np.all(plan[2] < 0.01)  # on the floor

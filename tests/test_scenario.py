@@ -40,8 +40,8 @@ CASES = {
                          "positive"),
     "zero_threshold": (GOOD + "controller: {avoid_obstacles: {influence: 0.0}}\n",
                        "controller.avoid_obstacles.influence", "positive"),
-    "bad_sense": (GOOD + "controller: {avoid_obstacles: {circulation_sense: left}}\n",
-                  "controller.avoid_obstacles.circulation_sense", "unknown sense 'left'"),
+    "bad_sense": (GOOD + "extensions: {circulation_sense: left}\n",
+                  "extensions.circulation_sense", "unknown sense 'left'"),
     "goal_in_obstacle": (GOOD + "obstacles:\n  - {name: bin, shape: !Box {size: [0.6, 0.6,"
                          " 1.0]}, position: [4.2, 0.8, 0.5]}\n", "goal",
                          "inside obstacle 'bin'"),
@@ -49,16 +49,15 @@ CASES = {
     "threshold_inside_damper": (GOOD + "controller: {avoid_obstacles: {influence: 0.01,"
                                 " margin: 0.0}}\n", "controller.avoid_obstacles.influence",
                                 "more than the velocity damper's 0.01 m"),
-    "short_past": (GOOD + "controller: {avoid_past: {memory: 4}}\n",
-                   "controller.avoid_past.memory", "must be more than 4"),
-    "first_route": (GOOD + "controller: {pilot: {first_route: lattice}}\n",
-                    "controller.pilot.first_route", "unknown kind 'lattice'"),
-    "turn_rate": (GOOD + "controller: {pilot: {timed_turn_rate: 1.5}}\n",
-                  "controller.pilot.timed_turn_rate", "must be in (0, 1]"),
-    "timed_margin": (GOOD + "controller: {pilot: {timed_margin: -0.1}}\n",
-                     "controller.pilot.timed_margin", "must be zero or more"),
-    "timed_height": (GOOD + "controller: {pilot: {timed_height: 0.0}}\n",
-                     "controller.pilot.timed_height", "must be positive"),
+    "bad_method": (GOOD + "method: published\n", "method", "unknown method 'published'"),
+    "negative_extension": (GOOD + "extensions: {velocity_damper: -1.0}\n",
+                           "extensions.velocity_damper", "must be zero or more"),
+    "sliding_without_force_steering": (GOOD + "extensions: {force_steering: 0.0}\n",
+                                       "extensions.sliding", "needs force_steering > 0"),
+    "moved_field": (GOOD + "controller: {pilot: {patience: 2.0}}\n", "controller.pilot",
+                    "unknown field"),
+    "pilot_patience": (GOOD + "pilot: {patience: 0.0}\n", "pilot.patience",
+                       "must be positive"),
 }
 
 

@@ -11,6 +11,8 @@ from pydrake.systems.framework import LeafSystem
 from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches
 from mmdrake.core.robot import RobotModel, wrap_angle
 
+PERSISTENCE = 1.0  # s; how long the noise keeps one direction
+
 
 def gain_with_extra(gain: float, port, context) -> float:
     """`gain` plus the optional input's value, when that input is connected."""
@@ -36,7 +38,7 @@ class Noise(LeafSystem):
     `extra_gain` (1), when connected, is added to `gain` (the pilot's switch, paper 6).
     """
 
-    def __init__(self, robot: RobotModel, *, gain: float, persistence: float,
+    def __init__(self, robot: RobotModel, *, gain: float, persistence: float = PERSISTENCE,
                  seed: int, steer_gain: float = 1.0):
         super().__init__()
         if not persistence > 0:

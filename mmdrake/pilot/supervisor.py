@@ -8,7 +8,7 @@ execution in case of failure." The damping is chosen before the run
 `stages` at every check and sets the schemas from its stage. Before the start
 (`plan_first`) it plans a timed motion of the base to within the arm's reach of the
 goal (`motion_plan`) and drives the base along it (output `base_command`, which
-MoveRobot puts in place of the base's share of the pseudo-forces) while the
+CommandedBase puts in place of the base's rates from the pseudo-forces) while the
 schemas move the arm; after a stall it may ask the navigator for a route on the
 obstacle map (`navigator`), whose waypoints go to the move-to-waypoint schema.
 Every decision is an event with its time, for the run report and the recording.
@@ -130,10 +130,6 @@ class Pilot(LeafSystem):
     @property
     def planned_motion(self) -> TimedMotion | None:
         """The timed motion planned before the start (for the recording), or None."""
-        return self._plans.motion
-
-    def timed_motion(self) -> TimedMotion | None:
-        """The same as `planned_motion` (for callers of the lazily planned one)."""
         return self._plans.motion
 
     def state(self, context) -> PilotState:

@@ -92,8 +92,9 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
     world = add_world(builder, s)
     w = wiring.Wiring(builder, s, world)
     w.add_integrator()
-    w.add_paper_schemas()
-    w.add_extension_schemas()
+    w.add_goal_schemas()
+    w.add_obstacle_schemas()
+    w.add_posture_and_escape_schemas()
     bc = BuildContext(s, world.plant, world.scene_graph, world.robot,
                       world.robot_geometries, world.obstacle_names)
     for factory in extra_schemas:

@@ -60,8 +60,9 @@ class RunMonitor(LeafSystem):
     Status `stuck` is decided here from the progress window, or, when a pilot runs,
     by the pilot (its `failed` input): the pilot escapes before it gives up.
     Self-clearance is the smallest distance between the robot's own non-adjacent
-    shapes (robot.SELF_PAIRS): exact at every step below schemas.SELF_RANGE, sampled
-    every COARSE_PERIOD above it (the logged row is inf there).
+    shapes (robot.SELF_PAIRS): exact at every step below
+    avoid_static_obstacle.SELF_RANGE, sampled every COARSE_PERIOD above it (the
+    logged row is inf there).
     """
 
     def __init__(self, robot: RobotModel, robot_geometries: dict,

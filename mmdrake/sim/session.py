@@ -17,7 +17,7 @@ from mmdrake.sim import config as sc
 from mmdrake.sim import recording
 from mmdrake.sim.builder import MobileManipulatorDiagram, build_diagram
 
-# MoveRobot's `drive_speeds` stages, in order: what each drop between them is.
+# The run monitor's `drive_speeds` stages, in order: what each drop between them is.
 SPEED_STAGES = ("force", "wheels", "limits", "damper")
 
 

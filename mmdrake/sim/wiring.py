@@ -87,10 +87,11 @@ class Wiring:
         self.builder.Connect(to_pose.get_output_port(),
                              self.world.scene_graph.get_source_pose_port(plant.get_source_id()))
 
-    def add_paper_schemas(self):
-        """Move-to-goal and avoid-static-obstacle (4.1, 4.2); noise and avoid-past
-        (2.3) when they have a gain, or the pilot may switch them on."""
-        s, c, robot, world = self.s, self.s.controller, self.robot, self.world
+    def add_goal_schemas(self):
+        """Move-to-goal (4.1), then what acts with it near the goal: the standoff
+        and the unwinding (extensions). The schemas' wrenches sum in the order
+        they are added."""
+        s, c, robot = self.s, self.s.controller, self.robot
         self.add_schema(MoveToGoal(
             robot, s.goal, gain=c.move_to_goal.gain,
             steer_gain=c.move_to_goal.steer_gain, tolerance=s.stop.goal_tolerance),
@@ -101,37 +102,41 @@ class Wiring:
         if self.ext.unwind > 0:
             self.add_schema(Unwind(robot, s.goal, gain=self.ext.unwind), "unwind",
                             position=self.position)
-        a = c.avoid_obstacles
-        self.profile = RepulsionProfile(a.profile, gain=a.gain, influence=a.influence,
-                                        margin=a.margin)
-        self.add_schema(AvoidStaticObstacles(
-            robot, world.robot_geometries, world.obstacle_names, profile=self.profile,
+
+    def add_obstacle_schemas(self):
+        """Avoid-static-obstacle (4.2), then the fields read from its proximity:
+        circulation and self-avoidance (extensions)."""
+        s, robot, ext, world = self.s, self.robot, self.ext, self.world
+        a = s.controller.avoid_obstacles
+        profile = RepulsionProfile(a.profile, gain=a.gain, influence=a.influence,
+                                   margin=a.margin)
+        avoid = self.add_schema(AvoidStaticObstacles(
+            robot, world.robot_geometries, world.obstacle_names, profile=profile,
             steer_gain=a.steer_gain), "avoid_static_obstacle", query=self.query,
             position=self.position)
-
-    def add_extension_schemas(self):
-        """Circulation, self-avoidance and joint-limit avoidance, beyond the paper,
-        then noise and avoid-past (paper 2.3) in the order their wrenches sum."""
-        s, robot, ext = self.s, self.robot, self.ext
-        proximity = self.out("avoid_static_obstacle", "proximity")
+        proximity = avoid.GetOutputPort("proximity")
         if ext.circulation > 0 or self.pilot_on:
             self.add_schema(Circulation(
-                robot, s.goal, gain=ext.circulation, profile=self.profile,
-                steer_gain=s.controller.avoid_obstacles.steer_gain,
-                period=s.control_period,
+                robot, s.goal, gain=ext.circulation, profile=profile,
+                steer_gain=a.steer_gain, period=s.control_period,
                 sense_from_route=self.pilot_on and ext.circulation_sense == "route"),
                 "circulation", position=self.position, proximity=proximity)
         if ext.avoid_self > 0:
-            self.add_schema(AvoidSelf(self.world.robot_geometries, gain=ext.avoid_self),
+            self.add_schema(AvoidSelf(world.robot_geometries, gain=ext.avoid_self),
                             "avoid_self", query=self.query, proximity=proximity)
-        if ext.joint_limits > 0:
-            self.add_schema(AvoidJointLimits(robot, gain=ext.joint_limits),
+
+    def add_posture_and_escape_schemas(self):
+        """Joint-limit avoidance (an extension), then noise and avoid-past (2.3)
+        when they have a gain, or the pilot may switch them on."""
+        s, robot = self.s, self.robot
+        if self.ext.joint_limits > 0:
+            self.add_schema(AvoidJointLimits(robot, gain=self.ext.joint_limits),
                             "avoid_joint_limits", position=self.position)
         c = s.controller
         steer = c.move_to_goal.steer_gain
         if c.noise.gain > 0 or self.pilot_on:
-            self.add_schema(Noise(robot, gain=c.noise.gain, persistence=1.0, seed=s.seed,
-                                  steer_gain=steer), "noise", position=self.position)
+            self.add_schema(Noise(robot, gain=c.noise.gain, seed=s.seed, steer_gain=steer),
+                            "noise", position=self.position)
         if c.avoid_past.gain > 0 or self.pilot_on:
             self.add_schema(AvoidPast(robot, gain=c.avoid_past.gain, steer_gain=steer),
                             "avoid_past", position=self.position)
