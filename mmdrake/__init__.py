@@ -6,4 +6,4 @@ MoveRobot maps them through Jacobians (eq. 3) and artificial damping (eq. 1) int
 joint speeds for a synchro-drive base carrying a 5-DOF arm.
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"

@@ -98,9 +98,9 @@ def _timers(built) -> dict:
     influence = built.avoid.influence
     context = built.diagram.CreateDefaultContext()
     int_ctx = built.integrator.GetMyMutableContextFromRoot(context)
-    mr_ctx = built.move_robot.GetMyContextFromRoot(context)
+    rates = built.rates  # the integrator's input: MoveRobot and the rate chain after it
+    rates_ctx = rates.get_system().GetMyContextFromRoot(context)
     sg_ctx = built.scene_graph.GetMyContextFromRoot(context)
-    rates = built.move_robot.GetOutputPort("rates")
     query_port = built.scene_graph.get_query_output_port()
     q0 = built.start_positions()
     q1 = q0.copy()
@@ -117,7 +117,7 @@ def _timers(built) -> dict:
     def step(i):
         int_ctx.SetDiscreteState(qs[i & 1])
         t0 = clock()
-        rates.Eval(mr_ctx)
+        rates.Eval(rates_ctx)
         return clock() - t0
 
     def floor(i):
