@@ -53,8 +53,7 @@ class MoveRobot(LeafSystem):
         self._robot = robot
         self._plant = robot.plant
         self._kin = RobotKinematics(robot)
-        self._frames = {int(i): robot.plant.get_body(i).body_frame()
-                        for i in robot.plant.GetBodyIndices(robot.instance)}
+        self._frames = robot.body_frames
         self._world = robot.plant.world_frame()
         self._v_base = [robot.v_index[n] for n in ("base_x", "base_y", "steer")]
         self._q_steer = robot.q_index["steer"]

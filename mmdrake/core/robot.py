@@ -147,6 +147,9 @@ class RobotModel:
         self.tip_body = self.tip_frame.body().index()
         self.p_BTip = self.tip_frame.GetFixedPoseInBodyFrame().translation().copy()
         self.base_body = plant.GetBodyByName("base", instance).index()
+        # Body index -> its frame, for the Jacobians of points fixed in a body.
+        self.body_frames = {int(i): plant.get_body(i).body_frame()
+                            for i in plant.GetBodyIndices(instance)}
 
     def default_positions(self) -> np.ndarray:
         """All zero: the base at the origin, wheels along +x, arm straight up."""

@@ -53,8 +53,7 @@ class VelocityDamper(LeafSystem):
         self._robot = robot
         self._plant = robot.plant
         self._kin = RobotKinematics(robot)
-        self._frames = {int(i): robot.plant.get_body(i).body_frame()
-                        for i in robot.plant.GetBodyIndices(robot.instance)}
+        self._frames = robot.body_frames
         self._world = robot.plant.world_frame()
         self._v_x = robot.v_index["base_x"]
         self._v_y = robot.v_index["base_y"]
