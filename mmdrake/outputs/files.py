@@ -1,6 +1,11 @@
-"""Writing outputs safely: to a temporary file beside the target, then a rename.
+"""Writing outputs safely: to temporary files beside the targets, then renames.
 
-A run that fails half-way leaves no half-written file behind.
+`OutputSet` writes several files as one: each to a temporary file, all renamed
+when every one is written, with SIGINT and SIGTERM held off during the renames (so
+an interrupt replaces the whole set or none of it). A failure or an interrupt
+before then removes the temporary files and the folders made for them: a run that
+fails half-way leaves no half-written file, no empty folder, and the previous
+run's files untouched.
 """
 
 from __future__ import annotations
@@ -8,28 +13,89 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import signal
 import tempfile
 from pathlib import Path
+
+_HELD = {signal.SIGINT, signal.SIGTERM}
+
+
+@contextlib.contextmanager
+def signals_held():
+    """SIGINT and SIGTERM wait (in this thread) until the block ends."""
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+class OutputSet:
+    """A set of files written together (see the module docstring): `path(target)`
+    gives the temporary file to write for `target`; leaving the block renames them
+    all, or, on an exception, removes them."""
+
+    def __init__(self):
+        self._temps: dict[Path, Path] = {}
+        self._made: list[Path] = []  # folders made here, deepest last
+
+    def __enter__(self) -> OutputSet:
+        return self
+
+    def path(self, target: str | Path) -> Path:
+        target = Path(target)
+        with signals_held():  # nothing made goes unrecorded
+            missing = []
+            folder = target.parent
+            while not folder.exists() and folder != folder.parent:
+                missing.append(folder)
+                folder = folder.parent
+            target.parent.mkdir(parents=True, exist_ok=True)
+            self._made.extend(reversed(missing))
+            fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.",
+                                       suffix=target.suffix or ".tmp", dir=target.parent)
+            os.close(fd)
+            self._temps[target] = Path(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; outputs are to be shared
+        return Path(tmp)
+
+    def _discard(self):
+        for tmp in self._temps.values():
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+        for folder in reversed(self._made):
+            with contextlib.suppress(OSError):
+                folder.rmdir()  # only if empty
+
+    def __exit__(self, kind, value, traceback):
+        if kind is not None:
+            with signals_held():
+                self._discard()
+            return False
+        with signals_held():
+            done = []
+            try:
+                for target, tmp in self._temps.items():
+                    os.replace(tmp, target)
+                    done.append(target)
+            except OSError as e:
+                for target in done:  # those renamed stay: the others go
+                    self._temps.pop(target)
+                self._discard()
+                raise OSError(e.errno, e.strerror, str(target)) from None
+        return False
 
 
 @contextlib.contextmanager
 def atomic_path(path: str | Path):
     """Yields a temporary path; on success it is renamed to `path`, else removed."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix or ".tmp",
-                               dir=path.parent)
-    os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; outputs are to be shared
-    try:
-        yield Path(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+    with OutputSet() as out:
+        yield out.path(path)
 
 
 def write_text(path: str | Path, text: str) -> Path:

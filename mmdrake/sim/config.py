@@ -24,6 +24,7 @@ class ScenarioError(Exception):
     """A user mistake in a scenario: `<file>: <field>: <problem>`."""
 
     def __init__(self, source: str, field_path: str, problem: str):
+        problem = " ".join(str(problem).split())  # one line, whatever it quotes
         self.source, self.field, self.problem = source, field_path, problem
         where = f"{source}: {field_path}" if field_path else source
         super().__init__(f"{where}: {problem}")
@@ -236,8 +237,13 @@ def point_in_obstacle(p, obstacle: Obstacle, margin: float = 0.0) -> bool:
 
 
 # The loading and the checks, importable with the schema (they import it first).
-from mmdrake.sim.loading import dump_tagged, load_scenario, scenario_from_data  # noqa: E402
+from mmdrake.sim.loading import (  # noqa: E402
+    dump_tagged,
+    load_scenario,
+    scenario_from_data,
+    scenario_from_text,
+)
 from mmdrake.sim.validate import validate  # noqa: E402
 
 __all__ = ["Scenario", "ScenarioError", "dump_tagged", "load_scenario",
-           "scenario_from_data", "validate"]
+           "scenario_from_data", "scenario_from_text", "validate"]

@@ -1,13 +1,24 @@
 """Checking a scenario's values for sense: one ScenarioError naming the field.
 
-Positive sizes, finite numbers, a reachable goal, a start within the joint limits
-and clear of the room's walls, known modes, damping that is positive.
+The limits of `mmdrake.sim.limits` (run length, step count, room, obstacles, seed,
+tolerance), a name that is a plain file name, positive sizes, finite numbers,
+every position inside the room, a goal the arm reaches from some base position
+clear of the base, a start within the joint limits and clear of the walls, known
+modes, damping that is positive. Runs again after command-line overrides.
 """
 
 import dataclasses
 import math
 
-from mmdrake.core.robot import BASE_RADIUS, JOINTS, REACH, SHOULDER_HEIGHT
+from mmdrake.core.robot import (
+    BASE_RADIUS,
+    JOINTS,
+    MIN_CONTACT_FREE_GOAL_HEIGHT,
+    REACH,
+    SHOULDER_HEIGHT,
+    horizontal_reach,
+)
+from mmdrake.sim import limits
 from mmdrake.sim.config import (
     CIRCULATION_SENSES,
     METHODS,
@@ -16,8 +27,10 @@ from mmdrake.sim.config import (
     DampingConfig,
     Scenario,
     ScenarioError,
+    pilot_on,
     point_in_obstacle,
 )
+from mmdrake.sim.limits import shorten
 
 
 def _require(ok: bool, source: str, path: str, problem: str):
@@ -33,7 +46,8 @@ def _finite_vector(values, n: int, source: str, path: str):
 
 
 def _all_floats_finite(obj, path: str, source: str):
-    """Catches NaN and infinity anywhere, also in data built in Python."""
+    """Catches NaN, infinity and numbers past limits.MAX_NUMBER anywhere, also in
+    data built in Python."""
     if dataclasses.is_dataclass(obj):
         for f in dataclasses.fields(obj):
             sub = f"{path}.{f.name}" if path else f.name
@@ -43,56 +57,145 @@ def _all_floats_finite(obj, path: str, source: str):
             _all_floats_finite(v, f"{path}[{i}]", source)
     elif isinstance(obj, float):
         _require(math.isfinite(obj), source, path, f"must be a finite number, got {obj}")
+        _require(abs(obj) <= limits.MAX_NUMBER, source, path,
+                 f"must be at most {limits.MAX_NUMBER:g} in magnitude, got {obj:g}")
 
 
-def validate(s: Scenario, source: str = "<scenario>") -> None:
-    """Checks the values for sense; raises ScenarioError naming the field."""
-    from mmdrake.core.robot import make_robot_plant
+def plain_name_problem(name: str) -> str | None:
+    """Why `name` cannot be an output folder's name, or None: a plain file name."""
+    if not name.strip():
+        return "is empty"
+    if len(name) > limits.MAX_NAME:
+        return f"has {len(name)} characters; at most {limits.MAX_NAME} (limits.MAX_NAME)"
+    if name in (".", "..") or any(c in name for c in "/\\"):
+        return "must be a plain file name (no '/', '\\', '.' or '..'), the run's folder"
+    if any(not c.isprintable() for c in name) or name != name.strip():
+        return "must be printable, without control characters or surrounding spaces"
+    return None
 
-    _all_floats_finite(s, "", source)
-    _require(s.duration > 0, source, "duration", f"must be positive, got {s.duration}")
-    _require(0 < s.control_period <= s.duration, source, "control_period",
-             f"must be positive and at most the duration, got {s.control_period}")
-    _require(s.seed >= 0, source, "seed", f"must not be negative, got {s.seed}")
+
+def _check_run(s: Scenario, source: str):
+    """The run's length, rate, seed and name within the limits."""
+    problem = plain_name_problem(s.name)
+    _require(problem is None, source, "name", f"{shorten(s.name)} {problem}")
+    _require(0 < s.duration <= limits.MAX_DURATION, source, "duration",
+             f"must be positive and at most {limits.MAX_DURATION:g} s "
+             f"(limits.MAX_DURATION), got {s.duration:g}")
+    lo, hi = limits.MIN_CONTROL_PERIOD, limits.MAX_CONTROL_PERIOD
+    _require(lo <= s.control_period <= hi, source, "control_period",
+             f"must be in [{lo:g}, {hi:g}] s (limits.MIN/MAX_CONTROL_PERIOD), "
+             f"got {s.control_period:g}")
+    _require(s.control_period <= s.duration, source, "control_period",
+             f"must be at most the duration ({s.duration:g} s), got {s.control_period:g}")
+    steps = s.duration / s.control_period
+    _require(steps <= limits.MAX_STEPS, source, "duration",
+             f"{s.duration:g} s at {s.control_period:g} s a step is {steps:.0f} steps; "
+             f"at most {limits.MAX_STEPS} (limits.MAX_STEPS)")
+    _require(s.seed >= 0, source, "seed", f"must not be negative, got {shorten(s.seed)}")
+    _require(s.seed <= limits.MAX_SEED, source, "seed", f"must be at most "
+             f"{limits.MAX_SEED} (limits.MAX_SEED), got {shorten(s.seed)}")
+
+
+def _check_room(s: Scenario, source: str):
+    """The room's sides: positive, at most the limit (a lower one with the pilot)."""
     _finite_vector(s.room.size, 2, source, "room.size")
+    side, why = limits.MAX_ROOM_SIDE, "limits.MAX_ROOM_SIDE"
+    if pilot_on(s):
+        side = limits.MAX_PILOT_ROOM_SIDE
+        why = ("limits.MAX_PILOT_ROOM_SIDE: the pilot's planner grid; "
+               "`pilot: {enabled: false}` allows up to "
+               f"{limits.MAX_ROOM_SIDE:g} m")
     for i, v in enumerate(s.room.size):
         _require(v > 0, source, f"room.size[{i}]", f"must be positive, got {v}")
+        _require(v <= side, source, f"room.size[{i}]",
+                 f"must be at most {side:g} m ({why}), got {v:g}")
 
+
+def _inside_room(p, s: Scenario) -> bool:
+    return 0 <= p[0] <= s.room.size[0] and 0 <= p[1] <= s.room.size[1]
+
+
+def _check_goal(s: Scenario, robot, source: str, allow_unreachable: bool):
+    """A goal inside the room, within the arm's reach of some base position that
+    fits the room, and (unless allowed) high enough to reach clear of the base."""
     _finite_vector(s.goal, 3, source, "goal")
+    x, y, z = s.goal
+    sx, sy = s.room.size
     top = SHOULDER_HEIGHT + REACH
-    _require(s.goal[2] >= 0, source, "goal", f"z = {s.goal[2]} m is below the floor")
-    _require(s.goal[2] <= top, source, "goal",
-             f"z = {s.goal[2]} m is out of reach: the gripper tip reaches at most "
+    _require(_inside_room(s.goal, s), source, "goal",
+             f"({x:g}, {y:g}) is outside the room [0, {sx:g}] x [0, {sy:g}] (room.size)")
+    _require(z >= 0, source, "goal", f"z = {z} m is below the floor")
+    _require(z <= top, source, "goal",
+             f"z = {z} m is out of reach: the gripper tip reaches at most "
              f"{top:.3f} m (shoulder {SHOULDER_HEIGHT} m + arm {REACH:.3f} m)")
+    if allow_unreachable:
+        return
+    _require(z >= MIN_CONTACT_FREE_GOAL_HEIGHT, source, "goal",
+             f"z = {z:g} m is below {MIN_CONTACT_FREE_GOAL_HEIGHT} m, the lowest height "
+             "the gripper tip reaches without the arm touching the base")
+    # The base's centre stays BASE_RADIUS inside the walls and in its joints' range.
+    (lx, hx), (ly, hy) = ((robot.q_lower[robot.q_index[n]], robot.q_upper[robot.q_index[n]])
+                          for n in ("base_x", "base_y"))
+    bx = min(max(x, BASE_RADIUS, lx), sx - BASE_RADIUS, hx)
+    by = min(max(y, BASE_RADIUS, ly), sy - BASE_RADIUS, hy)
+    reach = horizontal_reach(z)
+    gap = math.hypot(x - bx, y - by)
+    _require(gap <= reach, source, "goal",
+             f"({x:g}, {y:g}, {z:g}) is out of reach from every base position in the "
+             f"room: the arm reaches {reach:.3f} m out at that height, the nearest base "
+             f"centre is {gap:.3f} m away")
 
-    names = set()
+
+def _check_obstacles(s: Scenario, source: str):
+    _require(len(s.obstacles) <= limits.MAX_OBSTACLES, source, "obstacles",
+             f"{len(s.obstacles)} obstacles; at most {limits.MAX_OBSTACLES} "
+             "(limits.MAX_OBSTACLES)")
+    given = {}
     for i, ob in enumerate(s.obstacles):
-        p = f"obstacles[{i}]"
+        if ob.name:
+            _require(ob.name.isprintable() and ob.name == ob.name.strip()
+                     and len(ob.name) <= limits.MAX_NAME, source, f"obstacles[{i}].name",
+                     f"{shorten(ob.name)} must be printable, without surrounding spaces, "
+                     f"at most {limits.MAX_NAME} characters")
+            _require(ob.name not in given, source, f"obstacles[{i}].name",
+                     f"'{ob.name}' is used twice (obstacles[{given.get(ob.name)}] and "
+                     f"obstacles[{i}])")
+            given[ob.name] = i
+    for i, ob in enumerate(s.obstacles):
         if not ob.name:
             ob.name = f"obstacle_{i}"
-        _require(ob.name not in names, source, f"{p}.name",
-                 f"'{ob.name}' is used twice")
-        names.add(ob.name)
-        _finite_vector(ob.position, 3, source, f"{p}.position")
-        _finite_vector(ob.color, 4, source, f"{p}.color")
-        for j, c in enumerate(ob.color):
-            _require(0 <= c <= 1, source, f"{p}.color[{j}]", f"must be in [0, 1], got {c}")
-        shape = ob.shape
-        if isinstance(shape, Box):
-            _finite_vector(shape.size, 3, source, f"{p}.shape.size")
-            for j, v in enumerate(shape.size):
-                _require(v > 0, source, f"{p}.shape.size[{j}]",
-                         f"must be positive, got {v}")
-        else:
-            _require(shape.radius > 0, source, f"{p}.shape.radius",
-                     f"must be positive, got {shape.radius}")
-            if isinstance(shape, Cylinder):
-                _require(shape.length > 0, source, f"{p}.shape.length",
-                         f"must be positive, got {shape.length}")
-        _require(not point_in_obstacle(s.goal, ob), source, "goal",
-                 f"lies inside obstacle '{ob.name}'")
+            _require(ob.name not in given, source, f"obstacles[{i}].name",
+                     f"not given, and its default '{ob.name}' is the name of "
+                     f"obstacles[{given.get(ob.name)}]: name it")
+        _check_obstacle(s, i, ob, source)
 
-    _, robot = make_robot_plant()
+
+def _check_obstacle(s: Scenario, i: int, ob, source: str):
+    p = f"obstacles[{i}]"
+    _finite_vector(ob.position, 3, source, f"{p}.position")
+    _require(_inside_room(ob.position, s), source, f"{p}.position",
+             f"({ob.position[0]:g}, {ob.position[1]:g}) is outside the room "
+             f"[0, {s.room.size[0]:g}] x [0, {s.room.size[1]:g}] (room.size)")
+    _finite_vector(ob.color, 4, source, f"{p}.color")
+    for j, c in enumerate(ob.color):
+        _require(0 <= c <= 1, source, f"{p}.color[{j}]", f"must be in [0, 1], got {c}")
+    shape = ob.shape
+    if isinstance(shape, Box):
+        _finite_vector(shape.size, 3, source, f"{p}.shape.size")
+        for j, v in enumerate(shape.size):
+            _require(v > 0, source, f"{p}.shape.size[{j}]",
+                     f"must be positive, got {v}")
+    else:
+        _require(shape.radius > 0, source, f"{p}.shape.radius",
+                 f"must be positive, got {shape.radius}")
+        if isinstance(shape, Cylinder):
+            _require(shape.length > 0, source, f"{p}.shape.length",
+                     f"must be positive, got {shape.length}")
+    _require(not point_in_obstacle(s.goal, ob), source, "goal",
+             f"lies inside obstacle '{ob.name}'")
+
+
+def _check_start(s: Scenario, robot, source: str):
     start = dataclasses.asdict(s.start)
     for name in JOINTS:
         q = robot.q_index[name]
@@ -105,8 +208,24 @@ def validate(s: Scenario, source: str = "<scenario>") -> None:
              "start", f"the base at ({bx}, {by}) does not fit inside the room "
              f"{s.room.size}")
 
+
+def validate(s: Scenario, source: str = "<scenario>", *,
+             allow_unreachable: bool = False) -> None:
+    """Checks the values for sense; raises ScenarioError naming the field.
+
+    `allow_unreachable`: a goal the arm cannot reach from any base position is
+    let stand (the success suite counts such scenes)."""
+    from mmdrake.core.robot import make_robot_plant
+
+    _all_floats_finite(s, "", source)
+    _, robot = make_robot_plant()
     _require(s.method in METHODS, source, "method",
-             f"unknown method '{s.method}'; use one of {', '.join(METHODS)}")
+             f"unknown method {shorten(s.method)}; use one of {', '.join(METHODS)}")
+    _check_run(s, source)
+    _check_room(s, source)
+    _check_goal(s, robot, source, allow_unreachable)
+    _check_obstacles(s, source)
+    _check_start(s, robot, source)
     _check_controller(s.controller, source)
     _check_extensions(s.extensions, s.controller.avoid_obstacles.influence, source)
     p = s.pilot
@@ -115,8 +234,9 @@ def validate(s: Scenario, source: str = "<scenario>") -> None:
                  f"must be positive, got {getattr(p, key)}")
 
     st = s.stop
-    _require(st.goal_tolerance > 0, source, "stop.goal_tolerance",
-             f"must be positive, got {st.goal_tolerance}")
+    _require(st.goal_tolerance >= limits.MIN_GOAL_TOLERANCE, source,
+             "stop.goal_tolerance", f"must be at least {limits.MIN_GOAL_TOLERANCE:g} m "
+             f"(limits.MIN_GOAL_TOLERANCE), got {st.goal_tolerance:g}")
     _require(st.stuck_time > 0, source, "stop.stuck_time",
              f"must be positive, got {st.stuck_time}")
     _require(st.stuck_progress >= 0, source, "stop.stuck_progress",

@@ -6,13 +6,14 @@ name>/` in the current folder: the JSON report, an HTML recording (headless Mesh
 plays offline in any browser), the paper-style figures as PNG and the system diagram
 as SVG. Every output is written to a temporary file and renamed only when the whole
 set is ready, so a run that fails or is interrupted leaves no file half-written
-(and the previous run's files untouched).
+(and the previous run's files untouched). SIGINT and SIGTERM end the command at any
+moment, imports included, with exit 130 or 143 and one line (`signals`): this
+module imports pydrake only once the handlers are in place.
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import importlib
 import math
 import os
@@ -21,13 +22,15 @@ import sys
 import textwrap
 from pathlib import Path
 
-from mmdrake.sim.config import ScenarioError
+from mmdrake.tools import signals
 from mmdrake.tools.progress import Progress
 
 # Modules that add their own subcommand through `register_cli(subparsers)`.
 _SUBCOMMAND_MODULES = ("mmdrake.tools.symbolic", "mmdrake.tools.bench")
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+_written: list[Path] = []  # this command's outputs once in place (for an interrupt)
 
 _OUTPUTS = """\
 outputs (in --out, default out/<scenario name>/):
@@ -57,7 +60,8 @@ def _apply_overrides(scenario, args, source: str):
 
     A value that the scenario check rejects is reported against its option.
     """
-    from mmdrake.sim.config import validate
+    from mmdrake.sim.config import ScenarioError, validate
+    from mmdrake.sim.limits import clip
 
     given = {}
     if args.goal is not None:
@@ -68,7 +72,7 @@ def _apply_overrides(scenario, args, source: str):
         given["duration"] = f"--duration {args.duration:g}"
     if args.seed is not None:
         scenario.seed = int(args.seed)
-        given["seed"] = f"--seed {args.seed}"
+        given["seed"] = clip(f"--seed {args.seed}", 40)
     if not given:
         return scenario
     try:
@@ -140,16 +144,15 @@ def _write_outputs(paths: dict[str, Path], result, args, progress: Progress,
     or none of it is.
     """
     from mmdrake.outputs import figures
-    from mmdrake.outputs.files import atomic_path
+    from mmdrake.outputs.files import OutputSet
 
     written: dict[str, Path] = {}
-    with contextlib.ExitStack() as stack:
+    with OutputSet() as out:
         def temp(kind: str) -> Path:
-            return stack.enter_context(atomic_path(paths[kind]))
+            return out.path(paths[kind])
 
         import json
-        temp_report = temp("report")
-        temp_report.write_text(json.dumps(result.report, indent=2) + "\n")
+        temp("report").write_text(json.dumps(result.report, indent=2) + "\n")
         written["report"] = paths["report"]
         if "html" in paths and result.html is not None:
             temp("html").write_text(result.html)
@@ -171,6 +174,7 @@ def _write_outputs(paths: dict[str, Path], result, args, progress: Progress,
                 warnings.append("diagram.svg skipped: Graphviz 'dot' is not installed "
                                 "(bash scripts/setup-system.sh run, or apt-get install "
                                 "graphviz)")
+    _written.extend(written.values())
     return written
 
 
@@ -353,6 +357,21 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    """The command: signal handlers first, then the imports, the parser and the run."""
+    previous = signals.install()
+    _written.clear()
+    try:
+        return _main(argv)
+    except KeyboardInterrupt as e:
+        signals.ignore()
+        return signals.report(e, "outputs written" if _written else "no output written")
+    finally:
+        signals.restore(previous)
+
+
+def _main(argv) -> int:
+    from mmdrake.sim.config import ScenarioError
+
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -364,9 +383,6 @@ def main(argv=None) -> int:
         where = f" {e.filename}" if getattr(e, "filename", None) else ""
         print(f"mmdrake: error: cannot write{where}: {e.strerror or e}", file=sys.stderr)
         return EXIT_FAILED
-    except KeyboardInterrupt:
-        print("\nmmdrake: interrupted; no output written", file=sys.stderr)
-        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

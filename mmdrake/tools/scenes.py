@@ -219,7 +219,8 @@ def make_scene(seed: int, k: int, family: str = "mixed",
     Raises ScenarioError when the overrides do not fit the scenario schema.
     """
     data = deep_merge(scene_data(seed, k, family), overrides or {})
-    return sc.scenario_from_data(data, source=scene_name(seed, k, family))
+    return sc.scenario_from_data(data, source=scene_name(seed, k, family),
+                                 allow_unreachable=True)
 
 
 def scene_yaml(data: dict) -> str:
@@ -232,7 +233,8 @@ def write_scene(path: str | Path, seed: int, k: int, family: str = "mixed",
                 overrides: dict | None = None) -> Path:
     """Writes one scene (with optional overrides) as a scenario YAML file, atomically."""
     data = deep_merge(scene_data(seed, k, family), overrides or {})
-    sc.scenario_from_data(data, source=scene_name(seed, k, family))  # checked first
+    sc.scenario_from_data(data, source=scene_name(seed, k, family),  # checked first
+                          allow_unreachable=True)
     return write_text(path, scene_yaml(data))
 
 

@@ -8,8 +8,6 @@ import shlex
 import sys
 from pathlib import Path
 
-import yaml
-
 from mmdrake.tools import scenes
 from mmdrake.tools.bench.common import BenchError, Progress
 from mmdrake.tools.bench.report import fmt, write_report
@@ -24,21 +22,32 @@ def _parse_variant(text: str) -> tuple[str, dict]:
     if not sep or not name:
         raise BenchError(f"--variant needs NAME=FILE.yaml or NAME='{{yaml}}', "
                          f"got {text!r}")
+    from mmdrake.sim.config import ScenarioError
+    from mmdrake.sim.yaml12 import parse
+
     path = Path(value)
     try:
         is_file = path.is_file()
-    except OSError:  # inline YAML longer than a file name may be
+    except (OSError, ValueError):  # inline YAML longer than a file name may be
         is_file = False
     try:
-        overrides = yaml.safe_load(path.read_text()) if is_file else yaml.safe_load(value)
-    except (OSError, yaml.YAMLError) as e:
-        raise BenchError(f"--variant {name}: cannot read overrides: "
-                         f"{str(e).splitlines()[0]}") from None
+        text = path.read_text() if is_file else value
+        overrides = parse(text, f"--variant {name}")
+    except OSError as e:
+        raise BenchError(f"--variant {name}: cannot read {value}: "
+                         f"{e.strerror or e}") from None
+    except UnicodeDecodeError:
+        raise BenchError(f"--variant {name}: {value} is not UTF-8 text") from None
+    except ScenarioError as e:
+        raise BenchError(str(e)) from None
     overrides = {} if overrides is None else overrides
     if not isinstance(overrides, dict):
         raise BenchError(f"--variant {name}: overrides must be a mapping, "
-                         f"got {overrides!r}")
-    scenes.make_scene(0, 1, "mixed", overrides)  # ScenarioError names the bad field
+                         f"got {overrides!r:.60}")
+    try:
+        scenes.make_scene(0, 1, "mixed", overrides)
+    except ScenarioError as e:
+        raise BenchError(f"--variant {name}: {e.field}: {e.problem}") from None
     return name, overrides
 
 
@@ -69,7 +78,10 @@ def _handler(args) -> int:
 def _write_scene(args, variants: dict) -> int:
     """--write-scene: one scene as a scenario file, with the first variant's overrides."""
     seed, k, path = args.write_scene
-    seed, k = _non_negative(seed), _non_negative(k)
+    try:
+        seed, k = _non_negative(seed), _non_negative(k)
+    except argparse.ArgumentTypeError as e:
+        raise BenchError(f"--write-scene SEED K PATH: {e}") from None
     family = (args.families or ["mixed"])[0]
     overrides = next(iter(variants.values()))
     try:

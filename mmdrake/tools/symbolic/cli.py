@@ -7,6 +7,7 @@ import math
 import re
 import sys
 import time
+from pathlib import Path
 
 from mmdrake.core.robot import TIP_FRAME
 from mmdrake.tools.symbolic.common import LANGS, WHATS, UnknownNameError
@@ -71,6 +72,9 @@ def _cli(args) -> int:
                             f"{args.name!r} is not a C/Python identifier")
     if not all(math.isfinite(v) for v in args.offset or ()):
         raise ScenarioError("mmdrake symbolic", "--offset", "must be finite numbers")
+    if args.out and Path(args.out).is_dir():
+        raise ScenarioError("mmdrake symbolic", "--out", f"{args.out} is a folder; "
+                            "name a file")
     try:
         d = robot.derive(args.what, args.frame, args.offset)
     except UnknownNameError as e:

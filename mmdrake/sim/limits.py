@@ -1,0 +1,46 @@
+"""The limits on a scenario, in one place: every entry point is checked against them.
+
+Each is a named constant with its unit. They keep a run bounded in time and memory
+whatever the input: a file, a command-line override, a bench variant or data built
+in Python. `mmdrake.sim.loading` checks the document's size and structure before any
+value is built from it; `mmdrake.sim.validate` checks the values.
+"""
+
+MAX_FILE_BYTES = 4_000_000  # bytes; a scenario file (or an inline --variant)
+MAX_NODES = 100_000  # YAML nodes (mappings, lists, scalars), aliases expanded
+MAX_DEPTH = 32  # levels of nesting in a document
+MAX_STRING = 10_000  # characters in one string (the description included)
+MAX_NUMBER = 1.0e6  # the magnitude of any number (m, s, gains, ...)
+MAX_SEED = 2**32 - 1  # the largest seed
+
+MAX_ROOM_SIDE = 200.0  # m; a side of the room
+# The pilot plans on a grid of 0.05 m cells over the room: its cost grows with the
+# cube of the side.
+MAX_PILOT_ROOM_SIDE = 20.0  # m; a side of the room when the pilot is on
+# SceneGraph's collision filter holds a table of every pair of proximity geometries:
+# registering them costs time and memory that grow with the square of their number.
+MAX_OBSTACLES = 1000  # obstacles in a scenario
+
+MIN_CONTROL_PERIOD = 1.0e-4  # s
+MAX_CONTROL_PERIOD = 0.1  # s
+MAX_DURATION = 1000.0  # s; simulated time
+MAX_STEPS = 200_000  # control steps in a run: duration / control_period
+MIN_GOAL_TOLERANCE = 1.0e-4  # m (0.1 mm)
+MAX_NAME = 100  # characters in a scenario's name (its output folder)
+
+
+def clip(text: str, width: int = 80) -> str:
+    """`text` on one line, cut to `width` characters."""
+    text = " ".join(str(text).split())
+    return text if len(text) <= width else text[:width - 3] + "..."
+
+
+def shorten(value, width: int = 60) -> str:
+    """`repr(value)` cut to about `width` characters, for one-line messages."""
+    import reprlib
+
+    r = reprlib.Repr()
+    r.maxstring, r.maxother, r.maxlist, r.maxdict, r.maxlevel = width, width, 6, 4, 3
+    r.maxlong = 40
+    text = r.repr(value)
+    return text if len(text) <= width + 10 else text[:width] + "..."
