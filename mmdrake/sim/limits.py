@@ -7,7 +7,7 @@ value is built from it; `mmdrake.sim.validate` checks the values.
 """
 
 MAX_FILE_BYTES = 4_000_000  # bytes; a scenario file (or an inline --variant)
-MAX_NODES = 100_000  # YAML nodes (mappings, lists, scalars), aliases expanded
+MAX_NODES = 200_000  # values in a document (mappings, lists, scalars), aliases expanded
 MAX_DEPTH = 32  # levels of nesting in a document
 MAX_STRING = 10_000  # characters in one string (the description included)
 MAX_NUMBER = 1.0e6  # the magnitude of any number (m, s, gains, ...)

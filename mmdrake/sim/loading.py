@@ -22,7 +22,6 @@ from mmdrake.sim import limits, yaml12
 from mmdrake.sim.config import Scenario, ScenarioError
 from mmdrake.sim.limits import clip, shorten
 from mmdrake.sim.validate import validate
-from mmdrake.sim.yaml12 import BadTag
 
 
 def _type_name(t) -> str:
@@ -97,7 +96,7 @@ def _check_number(value, schema, path: str, source: str):
         number = int(value) if schema is int else float(value)
     except OverflowError:  # an integer past a float's range
         number = limit * 2
-    if not math.isfinite(number):
+    if isinstance(number, float) and not math.isfinite(number):
         raise ScenarioError(source, path, f"must be a finite number, got "
                             f"{shorten(value)}")
     if abs(number) > limit:
@@ -110,7 +109,7 @@ def _check_number(value, schema, path: str, source: str):
 def _check(value, schema, path: str, source: str):
     """The value checked against `schema`, as plain data (floats as float, ...);
     raises ScenarioError where it does not fit."""
-    if isinstance(value, BadTag):
+    if isinstance(value, yaml12.BadTag):
         raise ScenarioError(source, path, f"a tag ({value}) is not allowed; only an "
                             "obstacle's shape takes one, on a mapping: !Box {size: "
                             "[x, y, z]}, !Cylinder {radius, length}, !Sphere {radius}")
@@ -125,7 +124,7 @@ def _check(value, schema, path: str, source: str):
     if origin is typing.Union:
         return _check_union(value, schema, path, source)
     if origin is list:
-        if not isinstance(value, list):
+        if not isinstance(value, (list, tuple)):
             raise ScenarioError(source, path, f"expected a list, got {shorten(value)}")
         (item_type,) = typing.get_args(schema)
         return [_check(item, item_type, f"{path}[{i}]", source)

@@ -87,7 +87,46 @@ _Constructor.add_constructor("tag:yaml.org,2002:int", _Constructor.construct_yam
 _Constructor.add_multi_constructor("!", _local_tag)
 
 
+class _TooMany(Exception):
+    pass
+
+
+try:
+    from yaml.cyaml import CParser
+except ImportError:  # PyYAML built without libyaml
+    CParser = None
+else:
+    class _CLoader(CParser, _Constructor, _Resolver):
+        """The same with libyaml's parser and composer (fast; no count as it
+        composes)."""
+
+        def __init__(self, stream):
+            CParser.__init__(self, stream)
+            _Constructor.__init__(self)
+            _Resolver.__init__(self)
+
+
+def _node_bound(text: str) -> int:
+    """An upper bound on the nodes of a document: siblings are parted by one of
+    these characters (or begin with one)."""
+    return 1 + sum(text.count(c) for c in ",:-?[{\n")
+
+
+def _loader(text: str):
+    """libyaml's composer when the document is sure to stay within MAX_NODES, else
+    PyYAML's, which counts as it composes (slower, as bounded in memory)."""
+    if CParser is not None and _node_bound(text) <= limits.MAX_NODES:
+        try:
+            return _CLoader(text)
+        except UnicodeEncodeError:  # a lone surrogate: PyYAML's reader names it
+            pass
+    return Loader(text)
+
+
 class Loader(Reader, Scanner, Parser, Composer, _Constructor, _Resolver):
+    """PyYAML's safe loader with the 1.2 resolver, the checks above, and a count of
+    the nodes composed (the memory a document takes before it is measured)."""
+
     def __init__(self, stream):
         Reader.__init__(self, stream)
         Scanner.__init__(self)
@@ -95,6 +134,13 @@ class Loader(Reader, Scanner, Parser, Composer, _Constructor, _Resolver):
         Composer.__init__(self)
         _Constructor.__init__(self)
         _Resolver.__init__(self)
+        self._composed = 0
+
+    def compose_node(self, parent, index):
+        self._composed += 1
+        if self._composed > limits.MAX_NODES:
+            raise _TooMany
+        return super().compose_node(parent, index)
 
 
 def _measure(root, source: str):
@@ -145,9 +191,12 @@ def parse(text: str, source: str):
                             " (limits.MAX_FILE_BYTES)")
     loader = None
     try:
-        loader = Loader(text)
+        loader = _loader(text)
         try:
             node = loader.get_single_node()
+        except _TooMany:
+            raise ScenarioError(source, "", f"more than {limits.MAX_NODES} values "
+                                "(limits.MAX_NODES)") from None
         except RecursionError:
             raise ScenarioError(source, "", f"nested more than {limits.MAX_DEPTH} "
                                 "levels deep (limits.MAX_DEPTH)") from None

@@ -1,0 +1,119 @@
+"""SIGINT and SIGTERM at any moment: exit 130 / 143, one line, nothing left behind.
+
+Each case starts the command in a subprocess, waits until it has installed its
+handlers (Linux's /proc/PID/status lists the signals caught: the first thing the
+command does, before its imports), waits a set delay more and sends the signal:
+during the imports, during the run, and during the writing of the outputs (a slow
+fake figure, so the moment is certain). The previous outputs in --out stay as they
+were, no temporary file is left, and an --out that did not exist is not made.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+FIG4 = ROOT / "scenarios" / "fig4_no_obstacles.yaml"
+CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
+
+pytestmark = pytest.mark.skipif(not Path("/proc/self/status").exists(),
+                                reason="needs Linux's /proc")
+
+
+def _catches(pid: int, signum: int) -> bool:
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return False
+    mask = next(line.split()[1] for line in status.splitlines()
+                if line.startswith("SigCgt:"))
+    return bool(int(mask, 16) & (1 << (signum - 1)))
+
+
+def _start(args, cwd, code=None):
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    command = [sys.executable, "-m", "mmdrake", *args] if code is None else \
+        [sys.executable, "-c", code, *args]
+    return subprocess.Popen(command, cwd=cwd, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def _interrupt(proc, signum, delay: float, ready=None):
+    """Sends `signum` `delay` s after the handlers are in (or `ready()` is true)."""
+    deadline = time.monotonic() + 60
+    while not (ready() if ready else _catches(proc.pid, signal.SIGTERM)):
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "the command never got ready"
+        time.sleep(0.002)
+    time.sleep(delay)
+    proc.send_signal(signum)
+    out, err = proc.communicate(timeout=60)
+    return proc.returncode, err
+
+
+def _check(rc, err, signum, out_dir: Path, before: dict | None):
+    assert rc == CODES[signum], err
+    assert "Traceback" not in err, err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("mmdrake: interrupted ("), err
+    if before is None:
+        assert not out_dir.exists(), sorted(out_dir.iterdir())
+    else:
+        assert {p.name: p.read_bytes() for p in out_dir.iterdir()} == before
+
+
+def _previous_outputs(out_dir: Path) -> dict:
+    out_dir.mkdir()
+    (out_dir / "report.json").write_text('{"previous": true}\n')
+    (out_dir / "top_view.png").write_bytes(b"previous png")
+    return {p.name: p.read_bytes() for p in out_dir.iterdir()}
+
+
+@pytest.mark.parametrize("signum, delay", [
+    (signal.SIGINT, 0.0), (signal.SIGTERM, 0.05), (signal.SIGINT, 0.5),
+    (signal.SIGTERM, 2.5)], ids=["int-at-once", "term-0.05s", "int-0.5s", "term-2.5s"])
+def test_a_signal_during_imports_or_the_run(signum, delay, tmp_path):
+    out = tmp_path / ("fresh" if delay < 0.1 else "kept")
+    before = None if delay < 0.1 else _previous_outputs(out)
+    proc = _start(["run", str(FIG4), "--out", str(out), "--duration", "20",
+                   "--no-html"], tmp_path)
+    rc, err = _interrupt(proc, signum, delay)
+    _check(rc, err, signum, out, before)
+
+
+_SLOW_FIGURE = textwrap.dedent("""
+    import sys, time
+    from pathlib import Path
+    from mmdrake.tools import cli
+    from mmdrake.outputs import figures
+    real = figures.render_png
+    def slow(fig, path):
+        real(fig, path)
+        Path(sys.argv[1]).touch()
+        time.sleep(30)
+    figures.render_png = slow
+    sys.exit(cli.main(sys.argv[2:]))
+""")
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize("fresh", [False, True], ids=["over-previous", "new-folder"])
+def test_a_signal_while_writing_the_outputs(signum, fresh, tmp_path):
+    out = tmp_path / "out" / "run"
+    before = None
+    if not fresh:
+        out.parent.mkdir()
+        before = _previous_outputs(out)
+    marker = tmp_path / "writing"
+    proc = _start([str(marker), "run", str(FIG4), "--out", str(out), "--duration", "1",
+                   "--no-html", "--no-svg"], tmp_path, code=_SLOW_FIGURE)
+    rc, err = _interrupt(proc, signum, 0.0, ready=marker.exists)
+    _check(rc, err, signum, out, before)
+    if fresh:
+        assert not out.parent.exists()
