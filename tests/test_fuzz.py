@@ -155,7 +155,7 @@ def memory():
     assert _rss_mb() - before < 400, "the loader's peak memory grew past 400 MB"
 
 
-@settings(max_examples=300, deadline=2000, derandomize=True, database=None,
+@settings(max_examples=500, deadline=2000, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                  HealthCheck.function_scoped_fixture])
 @given(text=st.one_of(documents(), _plausible()))

@@ -120,7 +120,7 @@ CASES = {
     "nul_byte": (GOOD.replace("name: t", "name: t\0"), "line 1", "character #x0000"),
     "yaml_1_1_yes": (GOOD + "extensions: {sliding: yes}\n", "extensions.sliding",
                      "expected true or false, got 'yes'"),
-    "huge_seed": (GOOD + f"seed: {BIG}\n", "seed", "at most 4.29497e+09"),
+    "huge_seed": (GOOD + f"seed: {BIG}\n", "seed", "at most 4294967295"),
     "deep_nesting": (GOOD + "description: " + "[" * 100 + "]" * 100 + "\n", "",
                      "nested"),
     "long_string": (GOOD + "description: " + "x" * 20000 + "\n", "line 5",

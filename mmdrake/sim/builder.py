@@ -85,9 +85,11 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
 
     `extra_schemas` are factories of user schemas: LeafSystems with an output port
     `wrenches` (PseudoWrenches) and inputs named `position` and/or `query`.
-    Raises ScenarioError when the start pose is in collision.
+    Raises ScenarioError when the start pose is in collision, or the scenario (made
+    in Python, say) passes a limit of `mmdrake.sim.limits`.
     """
     s = scenario
+    sc.validate(s, source, allow_unreachable=True)
     builder = DiagramBuilder()
     world = add_world(builder, s)
     w = wiring.Wiring(builder, s, world)

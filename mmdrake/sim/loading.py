@@ -100,9 +100,9 @@ def _check_number(value, schema, path: str, source: str):
         raise ScenarioError(source, path, f"must be a finite number, got "
                             f"{shorten(value)}")
     if abs(number) > limit:
-        raise ScenarioError(source, path, f"must be at most {limit:g} in magnitude "
-                            f"(limits.MAX_{'SEED' if schema is int else 'NUMBER'}), "
-                            f"got {shorten(value)}")
+        name, shown = ("SEED", str(limit)) if schema is int else ("NUMBER", f"{limit:g}")
+        raise ScenarioError(source, path, f"must be at most {shown} in magnitude "
+                            f"(limits.MAX_{name}), got {shorten(value)}")
     return number
 
 

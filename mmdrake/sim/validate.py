@@ -76,7 +76,7 @@ def plain_name_problem(name: str) -> str | None:
 
 def _check_run(s: Scenario, source: str):
     """The run's length, rate, seed and name within the limits."""
-    problem = plain_name_problem(s.name)
+    problem = plain_name_problem(s.name) if s.name else None  # "": not named yet
     _require(problem is None, source, "name", f"{shorten(s.name)} {problem}")
     _require(0 < s.duration <= limits.MAX_DURATION, source, "duration",
              f"must be positive and at most {limits.MAX_DURATION:g} s "

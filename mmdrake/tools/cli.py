@@ -45,8 +45,9 @@ outputs (in --out, default out/<scenario name>/):
 
 exit status: 0 the run finished and its outputs are written (whatever its status,
 unless --expect-goal); 1 the goal was not reached with --expect-goal, or writing an
-output failed; 2 a usage error or a bad scenario, output path or override;
-130 interrupted."""
+output failed; 2 a usage error or a bad scenario, output path or override
+(one line naming the file, the field and the limit); 130 interrupted (SIGINT),
+143 terminated (SIGTERM), at any moment, with no output written or replaced."""
 
 
 class UsageError(Exception):

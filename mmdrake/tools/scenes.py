@@ -216,7 +216,9 @@ def make_scene(seed: int, k: int, family: str = "mixed",
                overrides: dict | None = None) -> sc.Scenario:
     """The checked Scenario of a scene, with optional overrides (a controller variant).
 
-    Raises ScenarioError when the overrides do not fit the scenario schema.
+    Raises ScenarioError when the overrides do not fit the scenario schema. Goals
+    the arm cannot reach are let stand (`allow_unreachable`): the suite counts them
+    as unreachable, where `mmdrake run` refuses them.
     """
     data = deep_merge(scene_data(seed, k, family), overrides or {})
     return sc.scenario_from_data(data, source=scene_name(seed, k, family),
