@@ -310,7 +310,8 @@ def test_the_pilot_gives_up_on_a_goal_too_low_for_the_arm():
     `route_min` would end where it began) and gives up cleanly."""
     data = {"start": START, "goal": [2.6, 2.5, 0.43], "obstacles": [],
             "duration": 40.0}
-    r = run_scenario(scenario_from_data(data, "too_low"))
+    # `mmdrake run` refuses such a goal (issue 18); the API lets it stand on demand.
+    r = run_scenario(scenario_from_data(data, "too_low", allow_unreachable=True))
     assert r.status == "stuck"
     assert "pilot gave up" in r.report["failure"]
     assert r.report["stopped_at"] < 30.0

@@ -77,7 +77,8 @@ def _previous_outputs(out_dir: Path) -> dict:
 
 @pytest.mark.parametrize("signum, delay", [
     (signal.SIGINT, 0.0), (signal.SIGTERM, 0.05), (signal.SIGINT, 0.5),
-    (signal.SIGTERM, 2.5)], ids=["int-at-once", "term-0.05s", "int-0.5s", "term-2.5s"])
+    (signal.SIGTERM, 1.2), (signal.SIGINT, 2.0), (signal.SIGTERM, 2.5)],
+    ids=["int-at-once", "term-0.05s", "int-0.5s", "term-1.2s", "int-2s", "term-2.5s"])
 def test_a_signal_during_imports_or_the_run(signum, delay, tmp_path):
     out = tmp_path / ("fresh" if delay < 0.1 else "kept")
     before = None if delay < 0.1 else _previous_outputs(out)

@@ -15,22 +15,32 @@ import json
 import os
 import signal
 import tempfile
+import threading
 from pathlib import Path
 
-_HELD = {signal.SIGINT, signal.SIGTERM}
+_HELD = (signal.SIGINT, signal.SIGTERM)
 
 
 @contextlib.contextmanager
 def signals_held():
-    """SIGINT and SIGTERM wait (in this thread) until the block ends."""
-    if not hasattr(signal, "pthread_sigmask"):
+    """SIGINT and SIGTERM wait until the block ends, then arrive as usual.
+
+    Their handlers only take note meanwhile (in whichever thread the signal lands,
+    Python runs its handlers in the main thread). Elsewhere than in the main
+    thread, where handlers cannot be set, the block holds nothing."""
+    if threading.current_thread() is not threading.main_thread():
         yield
         return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
+    pending: list[int] = []
+    previous = {s: signal.signal(s, lambda signum, frame: pending.append(signum))
+                for s in _HELD}
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        for s, handler in previous.items():
+            signal.signal(s, signal.SIG_DFL if handler is None else handler)
+        for s in dict.fromkeys(pending):
+            signal.raise_signal(s)
 
 
 class OutputSet:
@@ -41,6 +51,7 @@ class OutputSet:
     def __init__(self):
         self._temps: dict[Path, Path] = {}
         self._made: list[Path] = []  # folders made here, deepest last
+        self.committed = False  # every file renamed into place
 
     def __enter__(self) -> OutputSet:
         return self
@@ -83,6 +94,7 @@ class OutputSet:
                 for target, tmp in self._temps.items():
                     os.replace(tmp, target)
                     done.append(target)
+                self.committed = True
             except OSError as e:
                 for target in done:  # those renamed stay: the others go
                     self._temps.pop(target)

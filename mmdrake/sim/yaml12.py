@@ -107,15 +107,18 @@ else:
 
 
 def _node_bound(text: str) -> int:
-    """An upper bound on the nodes of a document: siblings are parted by one of
-    these characters (or begin with one)."""
-    return 1 + sum(text.count(c) for c in ",:-?[{\n")
+    """An upper bound on the nodes of a document. Past the root, every node is
+    brought in by one of these characters: a key and its value by `:` or `?`, an
+    item by `-` or `,` (a key and its empty value in a flow mapping), a flow
+    collection and its first entry by `[` or `{`."""
+    return 1 + 2 * sum(text.count(c) for c in ",:-?[") + 3 * text.count("{")
 
 
 def _loader(text: str):
-    """libyaml's composer when the document is sure to stay within MAX_NODES, else
-    PyYAML's, which counts as it composes (slower, as bounded in memory)."""
-    if CParser is not None and _node_bound(text) <= limits.MAX_NODES:
+    """libyaml's composer when the document cannot hold more than 3 x MAX_NODES
+    nodes (about 300 bytes each), else PyYAML's, which stops at MAX_NODES as it
+    composes (slower, and as bounded in memory)."""
+    if CParser is not None and _node_bound(text) <= 3 * limits.MAX_NODES:
         try:
             return _CLoader(text)
         except UnicodeEncodeError:  # a lone surrogate: PyYAML's reader names it

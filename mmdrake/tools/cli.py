@@ -144,11 +144,23 @@ def _write_outputs(paths: dict[str, Path], result, args, progress: Progress,
     Any failure removes every temporary file: either the whole set is replaced
     or none of it is.
     """
-    from mmdrake.outputs import figures
     from mmdrake.outputs.files import OutputSet
 
     written: dict[str, Path] = {}
-    with OutputSet() as out:
+    out = OutputSet()
+    try:
+        _write_set(out, paths, result, args, progress, warnings, written)
+    finally:
+        if out.committed:
+            _written.extend(written.values())
+    return written
+
+
+def _write_set(out, paths, result, args, progress, warnings, written):
+    """Writes each output into `out`, noting it in `written` (kind: path)."""
+    from mmdrake.outputs import figures
+
+    with out:
         def temp(kind: str) -> Path:
             return out.path(paths[kind])
 
@@ -175,8 +187,6 @@ def _write_outputs(paths: dict[str, Path], result, args, progress: Progress,
                 warnings.append("diagram.svg skipped: Graphviz 'dot' is not installed "
                                 "(bash scripts/setup-system.sh run, or apt-get install "
                                 "graphviz)")
-    _written.extend(written.values())
-    return written
 
 
 def _scenario_file(text: str) -> Path:
@@ -363,17 +373,34 @@ def main(argv=None) -> int:
     _written.clear()
     try:
         return _main(argv)
+    except Exception:
+        interrupt = signals.received()
+        if interrupt is None:
+            raise
+        signals.ignore()
+        return signals.report(interrupt, _what_was_written())
     except KeyboardInterrupt as e:
         signals.ignore()
-        return signals.report(e, "outputs written" if _written else "no output written")
+        return signals.report(e, _what_was_written())
     finally:
         signals.restore(previous)
 
 
-def _main(argv) -> int:
-    from mmdrake.sim.config import ScenarioError
+def _what_was_written() -> str:
+    return "outputs written" if _written else "no output written"
 
-    parser = build_parser()
+
+def _main(argv) -> int:
+    from mmdrake.outputs.files import signals_held
+
+    # A signal inside a C extension's initialisation would become an ImportError
+    # (and pydrake's log of it): the imports hold signals until they are done.
+    with signals_held():
+        from mmdrake.sim.config import ScenarioError
+        importlib.import_module("mmdrake.sim.session")
+        importlib.import_module("mmdrake.outputs.figures")
+        importlib.import_module("matplotlib.backends.backend_agg")
+        parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return args.func(args)
@@ -381,6 +408,8 @@ def _main(argv) -> int:
         print(f"mmdrake: error: {e}", file=sys.stderr)
         return EXIT_USAGE
     except OSError as e:
+        if signals.received() is not None:  # what an interrupt became: main reports it
+            raise
         where = f" {e.filename}" if getattr(e, "filename", None) else ""
         print(f"mmdrake: error: cannot write{where}: {e.strerror or e}", file=sys.stderr)
         return EXIT_FAILED

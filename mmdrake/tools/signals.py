@@ -3,7 +3,8 @@
 `install` is the first thing the command does, before it imports pydrake (which
 takes a second or more): from then on either signal raises `Interrupted` (a
 KeyboardInterrupt) in the main thread, which unwinds through the outputs'
-clean-up (`mmdrake.outputs.files.OutputSet`) to the command's one line.
+clean-up (`mmdrake.outputs.files.OutputSet`) to the command's one line; any
+other exception after a signal is reported as the interrupt (`received`).
 This module imports nothing heavy.
 """
 
@@ -23,13 +24,25 @@ class Interrupted(KeyboardInterrupt):
         self.signum = signum
 
 
+_received: list[int] = []
+
+
 def _raise(signum, frame):
+    _received.append(signum)
     raise Interrupted(signum)
 
 
 def install() -> dict:
     """Makes SIGINT and SIGTERM raise Interrupted; returns the handlers replaced."""
+    _received.clear()
     return {s: signal.signal(s, _raise) for s in EXIT_CODES}
+
+
+def received() -> Interrupted | None:
+    """The first signal since `install`, as an Interrupted, or None. A C extension
+    running Python code may turn the Interrupted raised in it into an exception of
+    its own (an ImportError, a ValueError): the command asks this to tell."""
+    return Interrupted(_received[0]) if _received else None
 
 
 def restore(previous: dict) -> None:
