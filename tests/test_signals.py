@@ -118,3 +118,33 @@ def test_a_signal_while_writing_the_outputs(signum, fresh, tmp_path):
     _check(rc, err, signum, out, before)
     if fresh:
         assert not out.parent.exists()
+
+
+def test_a_signal_during_the_renames_waits_until_the_whole_set_is_in_place(
+        tmp_path, monkeypatch):
+    """The renames of an OutputSet are one step: an interrupt arriving among them is
+    raised once every file is in place."""
+    from mmdrake.outputs import files
+    from mmdrake.tools import signals
+
+    real = files.os.replace
+    calls = []
+
+    def replace(src, dst):
+        calls.append(dst)
+        if len(calls) == 1:
+            signal.raise_signal(signal.SIGTERM)
+        real(src, dst)
+
+    monkeypatch.setattr(files.os, "replace", replace)
+    previous = signals.install()
+    try:
+        with pytest.raises(signals.Interrupted):
+            with files.OutputSet() as out:
+                for name in ("a.txt", "b.txt", "c.txt"):
+                    out.path(tmp_path / "new" / name).write_text(name)
+    finally:
+        signals.restore(previous)
+    assert len(calls) == 3
+    assert sorted(p.name for p in (tmp_path / "new").iterdir()) == ["a.txt", "b.txt",
+                                                                    "c.txt"]
