@@ -188,6 +188,11 @@ def test_overrides_go_through_the_same_checks(args, message, tmp_path, capsys):
     (["--variant", "x=" + _laughs()], "--variant x: more than"),
     (["--write-scene", "a", "1", "p.yaml"], "--write-scene SEED K PATH: expected an "
                                             "integer"),
+    (["--write-scene", "1", "99", "p.yaml"], "--write-scene SEED K PATH: obstacle count"),
+    (["--write-scene", "1", "1", "/proc/no/p.yaml"], "--write-scene SEED K PATH: cannot "
+                                                     "write /proc/no/p.yaml"),
+    (["--variant", "x=/no/such.yaml"], "--variant x: no such file /no/such.yaml"),
+    (["--only", "step", "--out", "/proc/no/such"], "--out /proc/no/such: cannot write"),
 ])
 def test_bench_errors_name_the_option(args, message, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)

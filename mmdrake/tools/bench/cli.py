@@ -31,6 +31,8 @@ def _parse_variant(text: str) -> tuple[str, dict]:
     except (OSError, ValueError):  # inline YAML longer than a file name may be
         is_file = False
     try:
+        if not is_file and path.suffix in (".yaml", ".yml") and "\n" not in value:
+            raise BenchError(f"--variant {name}: no such file {value}")
         text = path.read_text() if is_file else value
         overrides = parse(text, f"--variant {name}")
     except OSError as e:
@@ -80,14 +82,14 @@ def _write_scene(args, variants: dict) -> int:
     seed, k, path = args.write_scene
     try:
         seed, k = _non_negative(seed), _non_negative(k)
-    except argparse.ArgumentTypeError as e:
-        raise BenchError(f"--write-scene SEED K PATH: {e}") from None
-    family = (args.families or ["mixed"])[0]
-    overrides = next(iter(variants.values()))
-    try:
+        family = (args.families or ["mixed"])[0]
+        overrides = next(iter(variants.values()))
         written = scenes.write_scene(path, seed, k, family, overrides)
+    except (argparse.ArgumentTypeError, ValueError) as e:
+        raise BenchError(f"--write-scene SEED K PATH: {e}") from None
     except OSError as e:
-        raise BenchError(f"cannot write {path}: {e.strerror or e}") from None
+        raise BenchError(f"--write-scene SEED K PATH: cannot write {path}: "
+                         f"{e.strerror or e}") from None
     print(f"scene {scenes.scene_name(seed, k, family)}: {written}")
     return 0
 
@@ -119,7 +121,8 @@ def _handle(args) -> int:
     try:  # fail before the benchmark, not after it
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
-        raise BenchError(f"cannot write the report to {out}: {e.strerror or e}") from None
+        raise BenchError(f"--out {out}: cannot write the report to {out}: "
+                         f"{e.strerror or e}") from None
     progress = Progress()
     report = bench(opts, progress=progress)
     progress.done()

@@ -215,7 +215,8 @@ def _map_dask(tasks, address: str, progress):
     try:
         client = Client(address, timeout=CONNECT_TIMEOUT)
     except (OSError, TimeoutError, ValueError) as e:
-        raise BenchError(f"cannot connect to the Dask scheduler at {address}: "
+        raise BenchError(f"--scheduler {address}: cannot connect to the Dask "
+                         f"scheduler at {address}: "
                          f"{str(e).splitlines()[0] if str(e) else type(e).__name__}"
                          ) from None
     try:
