@@ -27,6 +27,7 @@ MAX_DURATION = 1000.0  # s; simulated time
 MAX_STEPS = 200_000  # control steps in a run: duration / control_period
 MIN_GOAL_TOLERANCE = 1.0e-4  # m (0.1 mm)
 MAX_NAME = 100  # characters in a scenario's name (its output folder)
+MAX_POSES = 100  # robot poses drawn in a room view (`mmdrake run --poses`)
 
 
 def clip(text: str, width: int = 80) -> str:
