@@ -76,6 +76,8 @@ CASES = {
                            "at most 1e+06 in magnitude"),
     "duration_5000": (GOOD.replace("duration: 1.0", "duration: 5000"), "duration",
                       "at most 1000 s (limits.MAX_DURATION), got 5000"),
+    "influence_100_m": (GOOD + "controller: {avoid_obstacles: {influence: 100.0}}\n",
+                        "controller.avoid_obstacles.influence", "at most 2 m"),
     "10000_obstacles": (GOOD + "obstacles:\n" + _obstacle() * 10000, "obstacles",
                         "10000 obstacles; at most 1000"),
     # accepted and run wrongly

@@ -21,6 +21,9 @@ MAX_PILOT_ROOM_SIDE = 20.0  # m; a side of the room when the pilot is on
 # registering them costs time and memory that grow with the square of their number.
 MAX_OBSTACLES = 1000  # obstacles in a scenario
 
+# Every obstacle within it costs its pairs' signed distances at each step.
+MAX_INFLUENCE = 2.0  # m; controller.avoid_obstacles.influence
+
 MIN_CONTROL_PERIOD = 1.0e-4  # s
 MAX_CONTROL_PERIOD = 0.1  # s
 MAX_DURATION = 1000.0  # s; simulated time

@@ -260,6 +260,9 @@ def _check_controller(c, source: str):
                  f"must not be negative, got {v}")
     _require(a.influence > 0, source, "controller.avoid_obstacles.influence",
              f"the threshold must be positive, got {a.influence}")
+    _require(a.influence <= limits.MAX_INFLUENCE, source,
+             "controller.avoid_obstacles.influence", f"must be at most "
+             f"{limits.MAX_INFLUENCE:g} m (limits.MAX_INFLUENCE), got {a.influence:g}")
     _require(0 <= a.margin < a.influence, source, "controller.avoid_obstacles.margin",
              f"must be in [0, influence = {a.influence}), got {a.margin}")
     _require(a.profile in RepulsionProfile.KINDS, source,
