@@ -127,7 +127,9 @@ CASES = {
                      "nested"),
     "long_string": (GOOD + "description: " + "x" * 20000 + "\n", "line 5",
                     "at most 10000"),
-    "bad_timestamp": (GOOD + "description: !!timestamp soon\n", "", "cannot read"),
+    "bad_timestamp": (GOOD + "description: !!timestamp soon\n", "line 5",
+                      "cannot read !!timestamp 'soon'"),
+    "bad_float": (GOOD + "duration: !!float soon\n", "line 5", "cannot read !!float"),
     "two_documents": (GOOD + "---\n" + GOOD, "line 5", "not valid YAML"),
 }
 

@@ -54,7 +54,7 @@ def _check_mapping(value, schema, path: str, source: str, tagged: bool) -> dict:
                             f"got {shorten(value)}")
     if "__tag__" in value and not tagged:
         raise ScenarioError(source, path or "(top level)",
-                            f"a tag (!{shorten(value['__tag__'])}) is not allowed here; "
+                            f"a tag (!{clip(value['__tag__'], 30)}) is not allowed here; "
                             "only an obstacle's shape takes one")
     fields = {f.name: f for f in dataclasses.fields(schema)}
     hints = typing.get_type_hints(schema)

@@ -63,6 +63,17 @@ class _Constructor(SafeConstructor):
             return int(text[2:], 8 if text[1] == "o" else 16)
         return int(text)
 
+    def construct_object(self, node, deep=False):
+        try:
+            return super().construct_object(node, deep=deep)
+        except (yaml.YAMLError, _DuplicateKey):
+            raise
+        except Exception as e:  # a hostile `!!float x`, `!!timestamp x`, 5000 digits
+            tag = node.tag.replace("tag:yaml.org,2002:", "!!")
+            raise yaml.constructor.ConstructorError(
+                None, None, f"cannot read {tag} {limits.clip(repr(node.value), 40)}: "
+                f"{limits.clip(e, 60)}", node.start_mark) from None
+
     def construct_mapping(self, node, deep=False):
         seen = {}
         for key_node, _ in node.value:
@@ -212,11 +223,6 @@ def parse(text: str, source: str):
             raise ScenarioError(source, f"line {e.line}", f"duplicate key "
                                 f"{limits.shorten(e.key)} (first at line {e.first})"
                                 ) from None
-        except yaml.YAMLError:
-            raise
-        except Exception as e:  # a hostile `!!float`, `!!timestamp`, 5000 digits
-            raise ScenarioError(source, "", f"cannot read a value: "
-                                f"{limits.clip(e)}") from None
     except yaml.YAMLError as e:
         where, problem = _yaml_problem(e, text)
         raise ScenarioError(source, where, problem) from None
