@@ -129,7 +129,8 @@ CASES = {
                     "at most 10000"),
     "bad_timestamp": (GOOD + "description: !!timestamp soon\n", "line 5",
                       "cannot read !!timestamp 'soon'"),
-    "bad_float": (GOOD + "duration: !!float soon\n", "line 5", "cannot read !!float"),
+    "bad_float": (GOOD.replace("duration: 1.0", "duration: !!float soon"), "line 4",
+                  "cannot read !!float 'soon'"),
     "two_documents": (GOOD + "---\n" + GOOD, "line 5", "not valid YAML"),
 }
 
