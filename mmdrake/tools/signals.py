@@ -60,6 +60,6 @@ def report(e: KeyboardInterrupt, what: str = "no output written") -> int:
     """Prints the one line for an interrupt and returns its exit status."""
     signum = getattr(e, "signum", signal.SIGINT)
     name = signal.Signals(signum).name
-    lead = "\n" if sys.stderr.isatty() else ""
+    lead = "\n" if signum == signal.SIGINT and sys.stderr.isatty() else ""  # past ^C
     print(f"{lead}mmdrake: interrupted ({name}); {what}", file=sys.stderr)
     return EXIT_CODES.get(signum, 130)
