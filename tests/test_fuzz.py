@@ -37,7 +37,8 @@ def _fields(schema) -> list[str]:
 FIELDS = sorted(set(_fields(Scenario) + _fields(sc.Obstacle) + _fields(sc.Box)
                     + _fields(sc.Cylinder)))
 TAGS = ["!Box", "!Sphere", "!Cylinder", "!Seconds", "!!float", "!!str", "!!int",
-        "!!binary", "!!timestamp", "!!set", "!!python/object:os.system", "!"]
+        "!!binary", "!!timestamp", "!!set", "!!omap", "!!pairs", "!!map", "!!seq",
+        "!!null", "!!bool", "!!merge", "!!python/object:os.system", "!"]
 NUMBERS = ["1e9", "3e0", "-0.0", ".nan", ".inf", "-.inf", "1e400", "-1e-320", "0x1F",
            "0o17", "0755", "1_000", "12:30", "9" * 400, "1.7976931348623157e308",
            "4.9e-324", "+.5", "5.", "1E-4", "100000"]

@@ -75,6 +75,10 @@ class _Constructor(SafeConstructor):
                 f"{limits.clip(e, 60)}", node.start_mark) from None
 
     def construct_mapping(self, node, deep=False):
+        if not isinstance(node, MappingNode):  # `!!set [1]`, `!!omap 3`
+            raise yaml.constructor.ConstructorError(
+                None, None, f"expected a mapping for "
+                f"{node.tag.replace('tag:yaml.org,2002:', '!!')}", node.start_mark)
         seen = {}
         for key_node, _ in node.value:
             key = self.construct_object(key_node, deep=True)
@@ -223,6 +227,11 @@ def parse(text: str, source: str):
             raise ScenarioError(source, f"line {e.line}", f"duplicate key "
                                 f"{limits.shorten(e.key)} (first at line {e.first})"
                                 ) from None
+        except yaml.YAMLError:
+            raise
+        except Exception as e:  # PyYAML's own constructors on hostile input
+            raise ScenarioError(source, "", f"cannot read a value: "
+                                f"{limits.clip(e)}") from None
     except yaml.YAMLError as e:
         where, problem = _yaml_problem(e, text)
         raise ScenarioError(source, where, problem) from None
