@@ -31,6 +31,7 @@ from mmdrake.core.pseudo_wrench import PseudoWrenches
 from mmdrake.core.robot import BASE_RADIUS, RobotModel, wrap_angle
 from mmdrake.sim import config as sc
 from mmdrake.sim.session import run_scenario
+from mmdrake.sim.validate import validate
 
 
 class AvoidWalls(LeafSystem):
@@ -103,7 +104,7 @@ def along_the_wall() -> sc.Scenario:
     # The schemas steer the base here: a timed motion planned by the pilot before
     # the start would drive the base itself, whatever their pull on it.
     s.pilot.plan_first = False
-    sc.validate(s, "examples/custom_schema.py")
+    validate(s, "examples/custom_schema.py")
     return s
 
 

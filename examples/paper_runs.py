@@ -16,6 +16,7 @@ import argparse
 from pathlib import Path
 
 from mmdrake.sim import config as sc
+from mmdrake.sim.validate import validate
 
 ROOM = sc.Room(size=[5.0, 5.0])
 GOAL = [4.2, 0.8, 0.5]
@@ -41,7 +42,7 @@ def _scenario(name: str, description: str, **fields) -> sc.Scenario:
     s = sc.Scenario(name=name, description=description, method="paper", start=_start(),
                     goal=list(GOAL), room=sc.Room(size=list(ROOM.size)), duration=30.0,
                     control_period=0.01, controller=_paper_controller(), **fields)
-    sc.validate(s, SOURCE)
+    validate(s, SOURCE)
     return s
 
 
@@ -89,7 +90,7 @@ def fig7_distance_damping() -> sc.Scenario:
         steer=sc.DampingFunction(**base), drive=sc.DampingFunction(**base),
         **{joint: sc.DampingFunction(**arm) for joint in
            ("waist", "shoulder", "elbow", "wrist_tilt", "wrist_twist")})
-    sc.validate(s, SOURCE)
+    validate(s, SOURCE)
     return s
 
 

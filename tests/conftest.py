@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from mmdrake.sim.config import load_scenario
+from mmdrake.sim.loading import load_scenario
 from mmdrake.sim.session import run_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

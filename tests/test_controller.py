@@ -25,7 +25,7 @@ from mmdrake.extensions.standoff import SLACK
 from mmdrake.extensions.unwind import waist_detour
 from mmdrake.pilot.commanded_base import CommandedBase
 from mmdrake.sim.builder import build_diagram
-from mmdrake.sim.config import scenario_from_data
+from mmdrake.sim.loading import scenario_from_data
 
 
 @pytest.fixture(scope="module")

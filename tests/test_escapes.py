@@ -10,7 +10,7 @@ import copy
 import numpy as np
 import pytest
 
-from mmdrake.sim.config import load_scenario, scenario_from_data
+from mmdrake.sim.loading import load_scenario, scenario_from_data
 from mmdrake.sim.session import run_scenario
 from tests.conftest import PAPER, ROOT
 

@@ -14,7 +14,7 @@ import pytest
 from mmdrake.core.pseudo_wrench import PseudoWrenches
 from mmdrake.core.robot import BASE_RADIUS
 from mmdrake.sim.builder import build_diagram
-from mmdrake.sim.config import load_scenario
+from mmdrake.sim.loading import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"

@@ -14,7 +14,7 @@ from mmdrake.core.robot import BASE_RADIUS
 from mmdrake.outputs import figures
 from mmdrake.outputs.figures import geometry
 from mmdrake.sim.builder import build_diagram
-from mmdrake.sim.config import load_scenario
+from mmdrake.sim.loading import load_scenario
 from mmdrake.sim.recording import make_meshcat
 from mmdrake.sim.session import simulate
 

@@ -19,7 +19,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from mmdrake.sim import config as sc
-from mmdrake.sim.config import Scenario, ScenarioError, scenario_from_text
+from mmdrake.sim.config import Scenario, ScenarioError
+from mmdrake.sim.loading import scenario_from_text
 
 
 def _fields(schema) -> list[str]:

@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 
 from mmdrake.sim import limits
-from mmdrake.sim.config import ScenarioError, scenario_from_data, scenario_from_text
+from mmdrake.sim.config import ScenarioError
+from mmdrake.sim.loading import scenario_from_data, scenario_from_text
 from mmdrake.tools import cli
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -283,7 +284,7 @@ import hashlib
 from mmdrake.outputs.figures import diagram_svg
 from mmdrake.resources import find_scenario
 from mmdrake.sim.builder import build_diagram
-from mmdrake.sim.config import load_scenario
+from mmdrake.sim.loading import load_scenario
 for name in ("pilot_timed", "fig7_distance_damping"):
     svg = diagram_svg(build_diagram(load_scenario(find_scenario(name))))
     print(name, hashlib.sha256(svg.encode()).hexdigest())

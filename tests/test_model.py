@@ -118,7 +118,7 @@ def test_low_goals_cannot_be_reached_without_touching_the_base():
     tip there has the wrist or gripper in the base; just above it some pose is free."""
     from mmdrake.core.robot import MIN_CONTACT_FREE_GOAL_HEIGHT
     from mmdrake.sim.builder import build_diagram
-    from mmdrake.sim.config import scenario_from_data
+    from mmdrake.sim.loading import scenario_from_data
 
     built = build_diagram(scenario_from_data({"start": {"base_x": 2.5, "base_y": 2.5}},
                                              "reach"))

@@ -16,7 +16,8 @@ from mmdrake.core.robot import (
 )
 from mmdrake.pilot.motion_plan import plan_base_motion
 from mmdrake.pilot.navigator import BaseMap
-from mmdrake.sim.config import Box, Obstacle, PilotConfig, load_scenario
+from mmdrake.sim.config import Box, Obstacle, PilotConfig
+from mmdrake.sim.loading import load_scenario
 from mmdrake.sim.session import run_scenario
 from mmdrake.tools import scenes
 from tests.test_escapes import ROOT

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mmdrake.sim.config import load_scenario
+from mmdrake.sim.loading import load_scenario
 from mmdrake.sim.session import run_scenario
 
 DATA = json.loads((Path(__file__).parent / "data" / "paper_runs_a0f9d84.json").read_text())

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from mmdrake.core.robot import REACH
-from mmdrake.sim.config import load_scenario, scenario_from_data
+from mmdrake.sim.loading import load_scenario, scenario_from_data
 from mmdrake.sim.session import run_scenario
 from tests.conftest import PAPER
 

@@ -7,7 +7,7 @@ import pytest
 
 from mmdrake.resources import shipped_scenarios
 from mmdrake.sim.builder import build_diagram
-from mmdrake.sim.config import load_scenario
+from mmdrake.sim.loading import load_scenario
 
 
 def _block(doc: str) -> dict[str, list[str]]:

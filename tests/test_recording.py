@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 
 from mmdrake.outputs.files import write_text
-from mmdrake.sim.config import load_scenario
+from mmdrake.sim.loading import load_scenario
 from mmdrake.sim.recording import DEFAULT_FPS, Recorder, make_meshcat
 from mmdrake.sim.session import run_scenario
 
@@ -297,7 +297,7 @@ def test_html_plays_offline_in_chromium(recording, tmp_path):
 
 def test_pilot_events_show_in_the_recording(tmp_path):
     """The pilot's decisions (issue 7) light a lamp above the goal at their times."""
-    from mmdrake.sim.config import scenario_from_data
+    from mmdrake.sim.loading import scenario_from_data
     from tests.test_escapes import START, TRAPS
 
     data = {"start": START, "duration": 40.0, **TRAPS["pocket"],

@@ -6,7 +6,8 @@ import textwrap
 
 import pytest
 
-from mmdrake.sim.config import AvoidObstaclesConfig, ScenarioError, load_scenario
+from mmdrake.sim.config import AvoidObstaclesConfig, ScenarioError
+from mmdrake.sim.loading import load_scenario
 from mmdrake.tools.cli import main
 
 GOOD = """\

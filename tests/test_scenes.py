@@ -8,12 +8,8 @@ import pytest
 
 from mmdrake.core.robot import BASE_RADIUS
 from mmdrake.sim.builder import build_diagram
-from mmdrake.sim.config import (
-    AvoidObstaclesConfig,
-    ScenarioError,
-    load_scenario,
-    point_in_obstacle,
-)
+from mmdrake.sim.config import AvoidObstaclesConfig, ScenarioError, point_in_obstacle
+from mmdrake.sim.loading import load_scenario
 from mmdrake.sim.session import run_scenario
 from mmdrake.tools import scenes
 from mmdrake.tools.cli import main

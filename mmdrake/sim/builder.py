@@ -31,6 +31,7 @@ from mmdrake.core.robot import RobotModel
 from mmdrake.sim import config as sc
 from mmdrake.sim import wiring
 from mmdrake.sim.monitor import RunMonitor
+from mmdrake.sim.validate import validate
 from mmdrake.sim.world import add_world, check_start_free
 
 
@@ -89,7 +90,7 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
     in Python, say) passes a limit of `mmdrake.sim.limits`.
     """
     s = scenario
-    sc.validate(s, source, allow_unreachable=True)
+    validate(s, source, allow_unreachable=True)
     builder = DiagramBuilder()
     world = add_world(builder, s)
     w = wiring.Wiring(builder, s, world)

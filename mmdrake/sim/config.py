@@ -234,16 +234,3 @@ def point_in_obstacle(p, obstacle: Obstacle, margin: float = 0.0) -> bool:
         return all(abs(d[i]) <= shape.size[i] / 2 + margin for i in range(3))
     return (math.hypot(d[0], d[1]) <= shape.radius + margin
             and abs(d[2]) <= shape.length / 2 + margin)
-
-
-# The loading and the checks, importable with the schema (they import it first).
-from mmdrake.sim.loading import (  # noqa: E402
-    dump_tagged,
-    load_scenario,
-    scenario_from_data,
-    scenario_from_text,
-)
-from mmdrake.sim.validate import validate  # noqa: E402
-
-__all__ = ["Scenario", "ScenarioError", "dump_tagged", "load_scenario",
-           "scenario_from_data", "scenario_from_text", "validate"]

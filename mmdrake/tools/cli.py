@@ -42,8 +42,9 @@ def _apply_overrides(scenario, args, source: str):
 
     A value that the scenario check rejects is reported against its option.
     """
-    from mmdrake.sim.config import ScenarioError, validate
+    from mmdrake.sim.config import ScenarioError
     from mmdrake.sim.limits import clip
+    from mmdrake.sim.validate import validate
 
     given = {}
     if args.goal is not None:
@@ -194,7 +195,7 @@ def _list_scenarios() -> int:
 
 
 def _run(args) -> int:
-    from mmdrake.sim.config import load_scenario
+    from mmdrake.sim.loading import load_scenario
 
     if args.list:
         if args.scenario is not None:

@@ -45,6 +45,7 @@ from mmdrake.core.robot import (
 from mmdrake.outputs.files import write_text
 from mmdrake.pilot.navigator import BaseMap, Navigator, goal_region
 from mmdrake.sim import config as sc
+from mmdrake.sim import loading
 
 FAMILIES = ("mixed", "spheres", "floor")
 _FAMILY_ID = {name: i + 1 for i, name in enumerate(FAMILIES)}
@@ -221,21 +222,21 @@ def make_scene(seed: int, k: int, family: str = "mixed",
     as unreachable, where `mmdrake run` refuses them.
     """
     data = deep_merge(scene_data(seed, k, family), overrides or {})
-    return sc.scenario_from_data(data, source=scene_name(seed, k, family),
+    return loading.scenario_from_data(data, source=scene_name(seed, k, family),
                                  allow_unreachable=True)
 
 
 def scene_yaml(data: dict) -> str:
     """Scenario data as a YAML file `mmdrake run` loads (shapes as `!Tag {...}`)."""
     head = f"# {data.get('description', '')}\n# replay: mmdrake run <this file>\n"
-    return head + sc.dump_tagged(data, sort_keys=False)
+    return head + loading.dump_tagged(data, sort_keys=False)
 
 
 def write_scene(path: str | Path, seed: int, k: int, family: str = "mixed",
                 overrides: dict | None = None) -> Path:
     """Writes one scene (with optional overrides) as a scenario YAML file, atomically."""
     data = deep_merge(scene_data(seed, k, family), overrides or {})
-    sc.scenario_from_data(data, source=scene_name(seed, k, family),  # checked first
+    loading.scenario_from_data(data, source=scene_name(seed, k, family),  # checked first
                           allow_unreachable=True)
     return write_text(path, scene_yaml(data))
 

@@ -38,7 +38,7 @@ def _simulate_once(path: Path, record: bool) -> dict:
     """One run of the scenario at `path`: its wall time, with the recording's export
     when `record`."""
     from mmdrake.sim.builder import build_diagram
-    from mmdrake.sim.config import load_scenario
+    from mmdrake.sim.loading import load_scenario
     from mmdrake.sim.session import simulate
 
     s = load_scenario(path)

@@ -174,7 +174,7 @@ def measure_step(n: int, *, rounds: int = 20, batch: int = 100,
     as in a simulation where the positions change every period.
     """
     from mmdrake.sim.builder import build_diagram
-    from mmdrake.sim.config import scenario_from_data
+    from mmdrake.sim.loading import scenario_from_data
 
     s = scenario_from_data(scenes.deep_merge(step_scene(n), overrides or {}),
                            source=f"step_scene({n})")
