@@ -146,7 +146,7 @@ class ControllerConfig:
     avoid_obstacles: AvoidObstaclesConfig = field(default_factory=AvoidObstaclesConfig)  # 4.2
     noise: NoiseConfig = field(default_factory=NoiseConfig)  # 2.3
     avoid_past: AvoidPastConfig = field(default_factory=AvoidPastConfig)  # 2.3
-    damping: typing.Optional[DampingConfig] = None  # one function per rate (figure 2); not given: the pilot picks it (paper 6), or 1.0 in every joint without a pilot
+    damping: typing.Optional[DampingConfig] = None  # one function per rate (figure 2), or not given: the pilot picks them (paper 6), 1.0 in every joint without a pilot
 
 
 @dataclasses.dataclass
