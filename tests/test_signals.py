@@ -2,10 +2,11 @@
 
 Each case starts the command in a subprocess, waits until it has installed its
 handlers (Linux's /proc/PID/status lists the signals caught: the first thing the
-command does, before its imports), waits a set delay more and sends the signal:
-during the imports, during the run, and during the writing of the outputs (a slow
-fake figure, so the moment is certain). The previous outputs in --out stay as they
-were, no temporary file is left, and an --out that did not exist is not made.
+command does, before its imports), and sends the signal a set delay later, during
+the imports; or it waits for a marker file and sends it during the run (a slowed
+simulation) or during the writing of the outputs (a slow fake figure), so the
+moment is certain on a machine of any speed. The previous outputs in --out stay as
+they were, no temporary file is left, and an --out that did not exist is not made.
 """
 
 import os
@@ -77,14 +78,42 @@ def _previous_outputs(out_dir: Path) -> dict:
 
 @pytest.mark.parametrize("signum, delay", [
     (signal.SIGINT, 0.0), (signal.SIGTERM, 0.05), (signal.SIGINT, 0.5),
-    (signal.SIGTERM, 1.2), (signal.SIGINT, 2.0), (signal.SIGTERM, 2.5)],
-    ids=["int-at-once", "term-0.05s", "int-0.5s", "term-1.2s", "int-2s", "term-2.5s"])
-def test_a_signal_during_imports_or_the_run(signum, delay, tmp_path):
+    (signal.SIGTERM, 1.2)], ids=["int-at-once", "term-0.05s", "int-0.5s", "term-1.2s"])
+def test_a_signal_during_the_imports(signum, delay, tmp_path):
     out = tmp_path / ("fresh" if delay < 0.1 else "kept")
     before = None if delay < 0.1 else _previous_outputs(out)
     proc = _start(["run", str(FIG4), "--out", str(out), "--duration", "20",
                    "--no-html"], tmp_path)
     rc, err = _interrupt(proc, signum, delay)
+    _check(rc, err, signum, out, before)
+
+
+_SLOW_RUN = textwrap.dedent("""
+    import sys, time
+    from pathlib import Path
+    from mmdrake.tools import cli
+    from mmdrake.sim import session
+    real = session.simulate
+    def slow(built, *, progress=None, **kw):
+        def tick(t, duration):
+            Path(sys.argv[1]).touch()
+            time.sleep(0.05)
+            if progress is not None:
+                progress(t, duration)
+        return real(built, progress=tick, **kw)
+    session.simulate = slow
+    sys.exit(cli.main(sys.argv[2:]))
+""")
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_during_the_run(signum, tmp_path):
+    out = tmp_path / "kept"
+    before = _previous_outputs(out)
+    marker = tmp_path / "running"
+    proc = _start([str(marker), "run", str(FIG4), "--out", str(out), "--duration",
+                   "20", "--no-html"], tmp_path, code=_SLOW_RUN)
+    rc, err = _interrupt(proc, signum, 0.1, ready=marker.exists)
     _check(rc, err, signum, out, before)
 
 
