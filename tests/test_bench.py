@@ -35,6 +35,9 @@ def test_suite_order_variants_and_k0_shared(serial):
         assert {**a, "family": "", "scene": ""} == {**b, "family": "", "scene": ""}
         assert b["scene"] == f"scene_floor_s{s}_k0"
         assert a["status"] == "reached" and a["ratio"] > 1.0
+        # Every control step was timed (the timings are reported, never asserted).
+        assert 0 < a["step_median_s"] <= a["step_p99_s"] <= a["step_max_s"]
+        assert a["rtf"] > 0 and a["steps_over_period"] >= 0
         # The variant's override applies: a 1 s run cannot reach a goal 2-5 m away.
         short = by["short", "mixed", 1, s]
         assert short["status"] == "timeout" and short["simulated_s"] <= 1.0 + 1e-9

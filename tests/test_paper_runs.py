@@ -121,6 +121,17 @@ def test_same_scenario_gives_identical_trajectories():
         assert np.array_equal(a.trajectory[key], b.trajectory[key]), key
 
 
+def test_timed_steps_leave_the_trajectory_unchanged():
+    """`time_steps` advances one period at a time and times each: the same run, one
+    wall time per control step."""
+    s = load_scenario(PAPER["fig5"])
+    a, b = run_scenario(s), run_scenario(load_scenario(PAPER["fig5"]), time_steps=True)
+    for key in a.trajectory:
+        assert np.array_equal(a.trajectory[key], b.trajectory[key]), key
+    assert a.step_times is None
+    assert len(b.step_times) == b.report["steps"] and np.all(b.step_times > 0)
+
+
 def test_obstacle_over_the_goal_ends_stuck_not_hung():
     """A table right over the goal: the arm cannot get under it. The run must end
     with a clear status, no NaN, before its time limit."""

@@ -33,7 +33,7 @@ def test_same_seed_same_scene_and_different_seeds_differ():
 def test_start_and_goal_shared_across_k_and_families_and_obstacles_nested():
     for seed in range(10):
         ref = scenes.scene_data(seed, 0)
-        for family in scenes.FAMILIES:
+        for family in scenes.OPEN_FAMILIES:
             k5 = scenes.scene_data(seed, 5, family)
             assert k5["start"] == ref["start"] and k5["goal"] == ref["goal"]
             k1 = scenes.scene_data(seed, 1, family)
@@ -41,7 +41,7 @@ def test_start_and_goal_shared_across_k_and_families_and_obstacles_nested():
             assert len(k5["obstacles"]) == 5
 
 
-@pytest.mark.parametrize("family", scenes.FAMILIES)
+@pytest.mark.parametrize("family", scenes.OPEN_FAMILIES)
 def test_scene_bounds_and_nothing_over_the_start_or_the_goal(family):
     for seed in SEEDS:
         d = scenes.scene_data(seed, 5, family)
@@ -77,9 +77,34 @@ def test_scene_bounds_and_nothing_over_the_start_or_the_goal(family):
 def test_scenes_build_with_a_free_start():
     # build_diagram raises ScenarioError if the robot touches an obstacle at the start.
     for seed in range(8):
-        for family in scenes.FAMILIES:
+        for family in scenes.OPEN_FAMILIES:
             built = build_diagram(scenes.make_scene(seed, 5, family))
             assert len(built.obstacle_names) == 5
+
+
+def test_warehouse_racks_leave_two_gaps_a_row_and_the_goal_across_the_hall():
+    detours = 0
+    for seed in range(20):
+        d = scenes.scene_data(seed, 5, "warehouse")
+        assert d["room"]["size"] == [scenes.WAREHOUSE] * 2
+        start = np.array([d["start"]["base_x"], d["start"]["base_y"]])
+        goal = np.array(d["goal"])
+        assert np.linalg.norm(goal[:2] - start) > 35.0 and 0.5 <= goal[2] <= 0.9
+        racks = [ob for ob in d["obstacles"] if ob["name"].startswith("rack_")]
+        assert len(d["obstacles"]) == len(racks) + 5
+        for y in scenes.RACK_ROWS:
+            row = sorted((ob["position"][0] - ob["shape"]["size"][0] / 2,
+                          ob["position"][0] + ob["shape"]["size"][0] / 2)
+                         for ob in racks if ob["position"][1] == y)
+            assert len(row) == 3 and row[0][0] == pytest.approx(0.0, abs=1e-3)
+            assert row[-1][1] == pytest.approx(scenes.WAREHOUSE, abs=1e-3)
+            gaps = [b[0] - a[1] for a, b in zip(row[:-1], row[1:], strict=True)]
+            assert gaps == pytest.approx([scenes.RACK_GAP] * 2, abs=1e-3)
+        for ob in d["obstacles"]:
+            assert not point_in_obstacle(goal, _obstacle(ob), margin=0.1)
+        assert scenes.reachable(d)
+        detours += scenes.route_time_lower_bound(d) > 1.02 * scenes.time_lower_bound(d)
+    assert detours >= 10  # the racks' gaps are mostly off the straight line
 
 
 def test_write_scene_replays_with_mmdrake_run(tmp_path, capsys):

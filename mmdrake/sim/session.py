@@ -31,13 +31,19 @@ class RunResult:
     report: dict
     trajectory: dict
     html: str | None = None
+    step_times: np.ndarray | None = None  # s; each control step's wall time, if timed
 
 
 def simulate(built: MobileManipulatorDiagram, *,
              progress: Callable[[float, float], None] | None = None,
-             chunk: float = 0.5) -> RunResult:
+             chunk: float = 0.5, time_steps: bool = False) -> RunResult:
     """Simulates a built diagram until the goal is reached, the robot is stuck, or
-    the scenario's duration ends. `progress(t, duration)` is called as it goes."""
+    the scenario's duration ends. `progress(t, duration)` is called as it goes.
+
+    With `time_steps`, the simulator advances one control period at a time, to the
+    middle between two updates, and `RunResult.step_times` holds the wall time (s)
+    of each: one control step with everything the diagram does in it (the pilot's
+    work, the integrator, the monitor). The trajectory is the same either way."""
     s = built.scenario
     monitor = built.monitor
     monitor.reset()
@@ -51,10 +57,12 @@ def simulate(built: MobileManipulatorDiagram, *,
     simulator.set_monitor(check)
     wall = time.perf_counter()
     simulator.Initialize()
+    advance = _timed_advance(simulator, s.control_period, s.duration) if time_steps \
+        else simulator.AdvanceTo
     t = 0.0
     while monitor.status is None and t < s.duration:
         t = min(s.duration, t + chunk)
-        simulator.AdvanceTo(t)
+        advance(t)
         if progress is not None:
             progress(simulator.get_context().get_time(), s.duration)
     wall = time.perf_counter() - wall
@@ -63,12 +71,39 @@ def simulate(built: MobileManipulatorDiagram, *,
     events = [] if built.pilot is None else built.pilot.events(
         built.pilot.GetMyContextFromRoot(simulator.get_context()))
     report = make_report(built, status, traj, wall, pilot_events=events)
-    return RunResult(built=built, status=status, report=report, trajectory=traj)
+    steps = np.asarray(advance.times, dtype=float) * 1e-9 if time_steps else None
+    return RunResult(built=built, status=status, report=report, trajectory=traj,
+                     step_times=steps)
+
+
+def _timed_advance(simulator: Simulator, period: float, end: float):
+    """`AdvanceTo(t)` in steps of one period, each timed. Every call but the run's
+    last ends half a period past an update time (t too is moved back to one), so
+    that each timed call holds exactly one control update."""
+    clock = time.perf_counter_ns
+    context = simulator.get_context()
+    times: list[int] = []
+
+    def advance(t: float) -> None:
+        if t < end:
+            t = (math.floor(t / period - 0.5) + 0.5) * period
+        k = math.floor(context.get_time() / period + 0.5)
+        while context.get_time() < t:
+            target = min(t, (k + 0.5) * period)
+            t0 = clock()
+            simulator.AdvanceTo(target)
+            times.append(clock() - t0)
+            k += 1
+            if context.get_time() < target:  # the monitor ended the run
+                break
+
+    advance.times = times
+    return advance
 
 
 def run_scenario(scenario: sc.Scenario, *, record: bool = False, fps: float | None = None,
                  progress=None, source: str = "<scenario>",
-                 extra_schemas=()) -> RunResult:
+                 extra_schemas=(), time_steps: bool = False) -> RunResult:
     """The session: builds the diagram, records it when asked (headless Meshcat,
     `fps` frames a second), simulates it and reports. The command line, the
     benchmark and the examples all run scenarios through here."""
@@ -79,7 +114,7 @@ def run_scenario(scenario: sc.Scenario, *, record: bool = False, fps: float | No
     if meshcat is not None:
         recorder = recording.Recorder(built, fps or recording.DEFAULT_FPS)
         recorder.start()
-    result = simulate(built, progress=progress)
+    result = simulate(built, progress=progress, time_steps=time_steps)
     if recorder is not None:
         result.html = recorder.finish(result)
     return result

@@ -9,7 +9,10 @@ the goal, never over the start footprint or the goal.
 Families (what the obstacles are):
 - "mixed": each obstacle a floating sphere or a floor-standing box or cylinder;
 - "spheres": floating spheres only (they can pass over the base and meet the arm);
-- "floor": boxes and cylinders standing on the floor (they block the base).
+- "floor": boxes and cylinders standing on the floor (they block the base);
+- "warehouse": a 40 m x 40 m hall crossed by three rows of racks with two gaps
+  each, the start in one corner and the goal in the opposite one (a path of 40-50
+  m), and K floor obstacles near the straight line.
 
 Determinism: the start and goal come from `default_rng(seed)` alone, so every K and
 every family of one seed share them; the obstacles come from
@@ -47,7 +50,8 @@ from mmdrake.pilot.navigator import BaseMap, Navigator, goal_region
 from mmdrake.sim import config as sc
 from mmdrake.sim import loading
 
-FAMILIES = ("mixed", "spheres", "floor")
+OPEN_FAMILIES = ("mixed", "spheres", "floor")  # the 8 m room
+FAMILIES = (*OPEN_FAMILIES, "warehouse")
 _FAMILY_ID = {name: i + 1 for i, name in enumerate(FAMILIES)}
 
 ROOM = 8.0                      # m, square room
@@ -69,6 +73,14 @@ COLORS = {"Sphere": [0.35, 0.55, 0.75, 1.0], "Box": [0.60, 0.42, 0.28, 1.0],
 _MAX_TRIES = 200
 MAX_K = 50
 
+WAREHOUSE = 40.0                # m, square hall
+WAREHOUSE_CORNER = (1.5, 6.0)   # m, start (and, mirrored, goal) x and y range
+RACK_ROWS = (10.0, 20.0, 30.0)  # m, y of each row's centre line
+RACK_DEPTH, RACK_HEIGHT = 1.0, 2.0  # m
+RACK_GAP = 2.5                  # m, the width of a gap between racks
+RACK_GAPS_APART = 8.0           # m, at least between a row's two gaps
+RACK_COLOR = [0.45, 0.45, 0.50, 1.0]
+
 
 def _check_args(seed, k: int, family: str):
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
@@ -78,6 +90,33 @@ def _check_args(seed, k: int, family: str):
     if family not in FAMILIES:
         raise ValueError(f"unknown scene family {family!r}; use one of "
                          f"{', '.join(FAMILIES)}")
+
+
+def _warehouse_start_and_goal(seed: int):
+    rng = np.random.default_rng([seed, _FAMILY_ID["warehouse"], 0])
+    start = rng.uniform(*WAREHOUSE_CORNER, size=2)
+    steer = float(rng.uniform(-math.pi, math.pi))
+    goal_xy = WAREHOUSE - rng.uniform(*WAREHOUSE_CORNER, size=2)
+    return start, steer, np.array([*goal_xy, float(rng.uniform(0.5, 0.9))])
+
+
+def _racks(rng) -> list[dict]:
+    """The warehouse's rows of racks: each row a wall of boxes with two gaps."""
+    racks = []
+    for row, y in enumerate(RACK_ROWS):
+        while True:
+            gaps = np.sort(rng.uniform(4.0, WAREHOUSE - 4.0, size=2))
+            if gaps[1] - gaps[0] >= RACK_GAPS_APART:
+                break
+        edges = [0.0, gaps[0] - RACK_GAP / 2, gaps[0] + RACK_GAP / 2,
+                 gaps[1] - RACK_GAP / 2, gaps[1] + RACK_GAP / 2, WAREHOUSE]
+        for i, (a, b) in enumerate(zip(edges[0::2], edges[1::2], strict=True)):
+            racks.append({"name": f"rack_{row}_{i}",
+                          "shape": {"__tag__": "Box", "size": [round(b - a, 4),
+                                                               RACK_DEPTH, RACK_HEIGHT]},
+                          "position": [round((a + b) / 2, 4), y, RACK_HEIGHT / 2],
+                          "color": list(RACK_COLOR)})
+    return racks
 
 
 def _start_and_goal(seed: int):
@@ -167,20 +206,24 @@ def scene_data(seed: int, k: int, family: str = "mixed") -> dict:
     """The scene of `seed` with `k` obstacles as raw scenario data (a dict)."""
     _check_args(seed, k, family)
     seed, k = int(seed), int(k)
-    start, steer, goal = _start_and_goal(seed)
+    hall = family == "warehouse"
+    start, steer, goal = _warehouse_start_and_goal(seed) if hall else \
+        _start_and_goal(seed)
     rng = np.random.default_rng([seed, _FAMILY_ID[family]])
+    fixed = _racks(rng) if hall else []
     obstacles: list[dict] = []
     while len(obstacles) < k:
         for attempt in range(_MAX_TRIES):
-            ob = _draw_obstacle(rng, family, start, goal)
+            ob = _draw_obstacle(rng, "floor" if hall else family, start, goal)
             # Obstacles may overlap one another when the path is crowded.
-            if _acceptable(ob, obstacles if attempt < _MAX_TRIES // 2 else [],
+            if _acceptable(ob, fixed + obstacles if attempt < _MAX_TRIES // 2 else [],
                            start, goal):
                 break
         else:  # pragma: no cover - the corridor is never covered by start and goal
             raise RuntimeError(f"seed {seed}: cannot place obstacle {len(obstacles)}")
         obstacles.append({"name": f"{ob['shape']['__tag__'].lower()}_{len(obstacles)}",
                           **ob})
+    room = WAREHOUSE if hall else ROOM
     return {
         "name": scene_name(seed, k, family),
         "description": f"mmdrake bench scene: seed {seed}, {k} obstacles, "
@@ -189,9 +232,9 @@ def scene_data(seed: int, k: int, family: str = "mixed") -> dict:
                   "base_y": round(float(start[1]), 4),
                   "steer": round(steer, 4), **PAPER_ARM},
         "goal": [round(float(v), 4) for v in goal],
-        "obstacles": obstacles,
-        "room": {"size": [ROOM, ROOM]},
-        "duration": 30.0,
+        "obstacles": fixed + obstacles,
+        "room": {"size": [room, room]},
+        "duration": 120.0 if hall else 30.0,
         "control_period": 0.01,
         "seed": seed,
     }
@@ -287,7 +330,9 @@ def route_time_lower_bound(data: dict, cell: float = 0.05) -> float | None:
     grid's worst detour, 1.082), at top speed; at least `time_lower_bound`. None
     when no route exists."""
     start = (data["start"]["base_x"], data["start"]["base_y"])
-    nav = Navigator(BaseMap(_obstacles(data), 0.0, ROOM, cell), data["goal"],
+    room = data["room"]["size"][0]
+    cell = max(cell, room / 400)  # at most 400 x 400 cells
+    nav = Navigator(BaseMap(_obstacles(data), 0.0, room, cell), data["goal"],
                     penalty=0.0, slack=0.0, only_from=start)
     length = nav.cost_at(*start)
     if not np.isfinite(length):
@@ -322,7 +367,9 @@ def reachable(data: dict) -> bool:
 def base_reachable(data: dict, cell: float = 0.05) -> bool:
     """Whether a collision-free base position within reach of the goal is connected
     to the start (grid flood fill of the base's free space in the plane)."""
-    base_map = BaseMap(_obstacles(data), -1.0, ROOM + 1.0, cell)
+    room = data["room"]["size"][0]
+    cell = max(cell, room / 400)  # at most 400 x 400 cells
+    base_map = BaseMap(_obstacles(data), -1.0, room + 1.0, cell)
     free = base_map.clearance > 0
     near = goal_region(base_map, data["goal"])
     sx, sy = data["start"]["base_x"], data["start"]["base_y"]

@@ -17,19 +17,19 @@ US = 1e6
 
 
 def _step_targets(rows: list[dict]) -> list[dict]:
-    """The control-step targets, for the first variant."""
+    """The control-step targets (issue 19), for the first variant."""
     out = []
     first = rows[0].get("variant") if rows else None
     step = {r["obstacles"]: r for r in rows if r.get("variant") == first}
-    if 10 in step:
-        r = step[10]
-        us = r["step_median_s"] * US
-        out.append({"target": "control step, 10 obstacles: median < 100 us",
-                    "measured": f"{us:.0f} us", "met": us < 100})
-        out.append({"target": "control step, 10 obstacles: within 3x of the floor",
-                    "measured": f"{r['ratio_median']:.1f}x "
-                                f"(floor {r['floor_median_s'] * US:.0f} us)",
-                    "met": r["ratio_median"] < 3})
+    for n, bound in ((10, 5), (0, 4)):
+        if n in step and step[n]["ratio_median"] is not None:
+            r = step[n]
+            out.append({"target": f"control step, {n} obstacles: within {bound}x of "
+                                  f"the floor (issue 19)",
+                        "measured": f"{r['ratio_median']:.1f}x ("
+                                    f"{r['step_median_s'] * US:.0f} us, floor "
+                                    f"{r['floor_median_s'] * US:.0f} us)",
+                        "met": r["ratio_median"] <= bound})
     if 1 in step and 100 in step:
         g = step[100]["step_median_s"] / step[1]["step_median_s"]
         out.append({"target": "step cost growth from 1 to 100 obstacles < 3x",
@@ -38,11 +38,32 @@ def _step_targets(rows: list[dict]) -> list[dict]:
 
 
 def _speed_targets(rows: list[dict]) -> list[dict]:
-    if not rows:
+    fig5 = [r for r in rows if r["scenario"].startswith("fig5")]
+    if not fig5:
         return []
-    worst = min(r["plain_rtf"] for r in rows)
-    return [{"target": "paper scenarios at 100 Hz: >= 100x real time, no recording",
-             "measured": f"{worst:.0f}x (slowest scenario)", "met": worst >= 100}]
+    rtf = fig5[0]["plain_rtf"]
+    return [{"target": "fig5 at 100 Hz: >= 50x real time, no recording (issue 19)",
+             "measured": f"{rtf:.0f}x", "met": rtf >= 50}]
+
+
+def _deadline_targets(mine: list[dict], tag: str) -> list[dict]:
+    """The suite's timing targets (issue 19): every step within its period, every
+    run at 10x real time or faster, the median run at 20x or faster."""
+    timed = [r for r in mine if r.get("timed_runs")]
+    if not timed:
+        return []
+    worst = max(r["max_step_s"] for r in timed)
+    over = sum(r["steps_over_period"] for r in timed)
+    slowest = min(r["min_rtf"] for r in timed)
+    medians = [r["median_rtf"] for r in timed]
+    return [{"target": f"every control step of every suite run within the 10 ms "
+                       f"period (issue 19){tag}",
+             "measured": f"max {worst * 1e3:.1f} ms; {over} steps over", "met": over == 0},
+            {"target": f"no suite run slower than 10x real time (issue 19){tag}",
+             "measured": f"slowest {slowest:.1f}x", "met": slowest >= 10},
+            {"target": f"the suite's median run at least 20x real time (issue 19){tag}",
+             "measured": f"{min(medians):.1f}x (the lowest cell median)",
+             "met": min(medians) >= 20}]
 
 
 def _time_targets(mine: list[dict], tag: str) -> list[dict]:
@@ -88,6 +109,7 @@ def _variant_targets(mine: list[dict], tag: str) -> list[dict]:
                                   f"scenes (issue 7){tag}",
                         "measured": f"{hit / n:.1%} of {n}", "met": hit / n >= goal})
     out += _time_targets(mine, tag)
+    out += _deadline_targets(mine, tag)
     reached = sum(r["reached"] for r in mine)
     total = sum(r["scenes"] for r in mine)
     out.append({"target": f"success suite: reach rate as high as possible, "
@@ -253,6 +275,28 @@ def _breakdown_section(summary: list[dict]) -> list[str]:
     return lines
 
 
+def _timing_section(summary: list[dict]) -> list[str]:
+    """The table of control-step wall times and real-time factors, per cell."""
+    rows = [r for r in summary if r.get("timed_runs")]
+    if not rows:
+        return []
+    lines = ["", "### Control steps and real-time factors", "",
+             "Each run advanced one control period at a time, each step timed "
+             "(`simulate(time_steps=True)`: everything the diagram does in one period, "
+             "the pilot's work included); real-time factor: simulated time over the "
+             "wall time of `simulate`. Timings depend on the machine's load.", ""]
+    lines += _table(
+        ["variant", "family", "K", "runs", "median step (us)", "worst run's p99 (us)",
+         "max step (ms)", "steps over the period", "median RTF", "slowest RTF"],
+        [[r["variant"], r["family"], r["k"], r["timed_runs"],
+          fmt(r["median_step_s"] and r["median_step_s"] * US, ".0f"),
+          fmt(r["worst_p99_step_s"] and r["worst_p99_step_s"] * US, ".0f"),
+          fmt(r["max_step_s"] and r["max_step_s"] * 1e3, ".1f"),
+          r["steps_over_period"], fmt(r["median_rtf"], ".1f"), fmt(r["min_rtf"], ".1f")]
+         for r in rows])
+    return lines
+
+
 def _envelope_section(rows: list[dict] | None) -> list[str]:
     """The table of the best variant per scene (`bench.envelope`)."""
     if not rows:
@@ -301,6 +345,7 @@ def _suite_section(suite: dict, plots: dict) -> list[str]:
              + _SUITE_TEXT, ""]
     lines += _summary_table(suite["summary"])
     lines += _breakdown_section(suite["summary"])
+    lines += _timing_section(suite["summary"])
     lines += _envelope_section(suite.get("envelope"))
     if "failures" in plots:
         lines += ["", f"![failed scenes]({plots['failures']})"]

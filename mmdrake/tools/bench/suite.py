@@ -22,7 +22,8 @@ from mmdrake.tools.bench.common import BenchError
 DEFAULT_KS = (0, 1, 3, 5)
 DEFAULT_FAMILIES = ("mixed",)
 PATH_STRIDE = 25          # keep every 25th base position of a run for the plots
-TIMING_KEYS = ("wall_time",)
+TIMING_KEYS = ("wall_time", "sim_wall_s", "rtf", "step_median_s", "step_p99_s",
+               "step_max_s", "steps_over_period")
 CONNECT_TIMEOUT = "10s"   # to reach a Dask scheduler
 
 
@@ -82,7 +83,25 @@ def _error_fields(error: Exception, t0: float) -> dict:
                 min_clearance=None, closest=None,
                 final_error=None,
                 simulated_s=None, steps=0, path=[],
-                wall_time=time.perf_counter() - t0)
+                wall_time=time.perf_counter() - t0, sim_wall_s=None, rtf=None,
+                step_median_s=None, step_p99_s=None, step_max_s=None,
+                steps_over_period=None)
+
+
+def _step_fields(result, period: float) -> dict:
+    """The run's control-step wall times (`simulate(time_steps=True)`) and its
+    real-time factor (simulated time over the wall time of `simulate`)."""
+    steps = result.step_times
+    wall = result.report["wall_time"]
+    out = dict(sim_wall_s=wall, rtf=result.report["realtime_factor"],
+               step_median_s=None, step_p99_s=None, step_max_s=None,
+               steps_over_period=0)
+    if steps is not None and len(steps):
+        out.update(step_median_s=float(np.median(steps)),
+                   step_p99_s=float(np.percentile(steps, 99)),
+                   step_max_s=float(steps.max()),
+                   steps_over_period=int(np.sum(steps > period)))
+    return out
 
 
 def _run_fields(result, scenario, out: dict, t0: float) -> dict:
@@ -117,7 +136,8 @@ def _run_fields(result, scenario, out: dict, t0: float) -> dict:
         path_ratio=r["base_path_length"] / straight if straight > 0 else None,
         steer_saturated_s=float(np.sum(np.abs(steer) >= 0.99 * limit)
                                 * scenario.control_period),
-        breakdown=time_breakdown(r, lower))
+        breakdown=time_breakdown(r, lower),
+        **_step_fields(result, scenario.control_period))
 
 
 def run_scene(task: SceneTask) -> dict:
@@ -139,7 +159,7 @@ def run_scene(task: SceneTask) -> dict:
     t0 = time.perf_counter()
     try:
         scenario = scenes.make_scene(task.seed, task.k, task.family, task.overrides)
-        result = run_scenario(scenario, source=data["name"])
+        result = run_scenario(scenario, source=data["name"], time_steps=True)
     except (ScenarioError, RuntimeError, ValueError) as e:
         out.update(_error_fields(e, t0))
         return out

@@ -58,6 +58,22 @@ def _cell(variant: str, family: str, k: int, runs: list[dict]) -> dict:
         "min_clearance": min(clear) if clear else None,
         "min_self_clearance": min(self_clear) if self_clear else None,
         "median_wall_s": statistics.median(o["wall_time"] for o in runs),
+        **_timing(runs),
+    }
+
+
+def _timing(runs: list[dict]) -> dict:
+    """The cell's control-step wall times and real-time factors (`suite._step_fields`)."""
+    timed = [o for o in runs if o.get("step_max_s") is not None]
+    rtf = [o["rtf"] for o in runs if o.get("rtf") is not None]
+    return {
+        "timed_runs": len(timed),
+        "median_step_s": _median(o["step_median_s"] for o in timed),
+        "worst_p99_step_s": max((o["step_p99_s"] for o in timed), default=None),
+        "max_step_s": max((o["step_max_s"] for o in timed), default=None),
+        "steps_over_period": sum(o["steps_over_period"] for o in timed),
+        "median_rtf": _median(rtf),
+        "min_rtf": min(rtf, default=None),
     }
 
 
