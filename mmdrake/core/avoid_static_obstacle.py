@@ -198,6 +198,8 @@ class AvoidStaticObstacles(LeafSystem):
         obstacles, parts = self._obstacles, self._parts
         influence = self._profile.influence
         for pair in query.ComputeSignedDistancePairwiseClosestPoints(influence):
+            if not np.isfinite(pair.nhat_BA_W).all():
+                continue  # touching exactly: SceneGraph has no normal (dynamic mode)
             a, b = pair.id_A, pair.id_B
             if a in obstacles and b in parts:
                 robot_id, obstacle_id, p_GC, n = b, a, pair.p_BCb, -pair.nhat_BA_W

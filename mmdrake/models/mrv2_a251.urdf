@@ -35,6 +35,23 @@
   inertias (solid cylinders and spheres of the collision shapes' size); the limb
   radii of the collision shapes.
 
+  ACTUATORS (every joint; used only in dynamic mode, `dynamics: {enabled: true}`):
+  a <transmission> per joint, its effort limit the joint's <limit effort>. ESTIMATES
+  (no published torque figure found), from the A255's gear ratios (72:1 on joints
+  1-3, 16:1 wrist tilt, 8:1 wrist twist, harmonic drives) and its top speeds, which
+  put the motors at 2520 rpm (joints 1-3: 3.665 rad/s x 72) and 1800 rpm (the wrist:
+  11.78 x 16 = 23.56 x 8 = 188 rad/s, one motor type). Assumed peak motor torques of
+  0.8 N m (joints 1-3) and 0.4 N m (wrist), through an 80 % efficient drive:
+    waist, shoulder, elbow  0.8 x 72 x 0.8 = 46 N m
+    wrist_tilt              0.4 x 16 x 0.8 = 5.1 N m
+    wrist_twist             0.4 x  8 x 0.8 = 2.6 N m
+  (check: the shoulder holds the arm stretched out level with its 1 kg nominal
+  payload, 39 N m with these masses, with 18 % to spare). The wheels' steering
+  10 N m (estimate). base_x and base_y: the wheels' traction, 0.5 x 98 kg x 9.81
+  = 480 N (friction coefficient 0.5, estimate), as 340 N on each axis: the square
+  inscribed in the friction disc, so the horizontal force never passes the
+  traction in any direction (recomputed with the payload, mmdrake/sim/dynamics.py).
+
   Collision geometry: named "limb_*" (cylindrical fields: capsules and cylinders
   about each limb's axis) and "joint_*" (spherical fields about each joint), used
   by the avoid-static-obstacle schema (paper 4.2). The wheel indicator is visual only.
@@ -216,53 +233,95 @@
     <parent link="world"/>
     <child link="base_x_link"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-100" upper="100" effort="1000" velocity="1.22"/>
+    <limit lower="-100" upper="100" effort="340" velocity="1.22"/>
   </joint>
   <joint name="base_y" type="prismatic">
     <parent link="base_x_link"/>
     <child link="base"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-100" upper="100" effort="1000" velocity="1.22"/>
+    <limit lower="-100" upper="100" effort="340" velocity="1.22"/>
   </joint>
   <joint name="steer" type="continuous">
     <parent link="base"/>
     <child link="wheels"/>
     <axis xyz="0 0 1"/>
-    <limit effort="100" velocity="1.309"/>
+    <limit effort="10" velocity="1.309"/>
   </joint>
   <joint name="waist" type="revolute">
     <parent link="base"/>
     <child link="turret"/>
     <origin xyz="0 0 0.864"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-3.054" upper="3.054" effort="100" velocity="3.665"/>
+    <limit lower="-3.054" upper="3.054" effort="46" velocity="3.665"/>
   </joint>
   <joint name="shoulder" type="revolute">
     <parent link="turret"/>
     <child link="upper_arm"/>
     <origin rpy="0 -1.5707963267948966 -1.5707963267948966"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.92" upper="1.92" effort="100" velocity="3.665"/>
+    <limit lower="-1.92" upper="1.92" effort="46" velocity="3.665"/>
   </joint>
   <joint name="elbow" type="revolute">
     <parent link="upper_arm"/>
     <child link="forearm"/>
     <origin xyz="0.254 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.18" upper="2.18" effort="100" velocity="3.665"/>
+    <limit lower="-2.18" upper="2.18" effort="46" velocity="3.665"/>
   </joint>
   <joint name="wrist_tilt" type="revolute">
     <parent link="forearm"/>
     <child link="wrist"/>
     <origin xyz="0.254 0 0" rpy="0 0 1.5707963267948966"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.92" upper="1.92" effort="50" velocity="11.78"/>
+    <limit lower="-1.92" upper="1.92" effort="5.1" velocity="11.78"/>
   </joint>
   <joint name="wrist_twist" type="revolute">
     <parent link="wrist"/>
     <child link="gripper"/>
     <origin rpy="1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-3.1416" upper="3.1416" effort="20" velocity="23.56"/>
+    <limit lower="-3.1416" upper="3.1416" effort="2.6" velocity="23.56"/>
   </joint>
+
+  <!-- One actuator per joint (effort limits: the estimates above). -->
+  <transmission name="base_x_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="base_x"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
+    <actuator name="base_x_motor"/>
+  </transmission>
+  <transmission name="base_y_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="base_y"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
+    <actuator name="base_y_motor"/>
+  </transmission>
+  <transmission name="steer_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="steer"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
+    <actuator name="steer_motor"/>
+  </transmission>
+  <transmission name="waist_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="waist"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
+    <actuator name="waist_motor"/>
+  </transmission>
+  <transmission name="shoulder_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="shoulder"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
+    <actuator name="shoulder_motor"/>
+  </transmission>
+  <transmission name="elbow_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="elbow"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
+    <actuator name="elbow_motor"/>
+  </transmission>
+  <transmission name="wrist_tilt_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="wrist_tilt"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
+    <actuator name="wrist_tilt_motor"/>
+  </transmission>
+  <transmission name="wrist_twist_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="wrist_twist"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
+    <actuator name="wrist_twist_motor"/>
+  </transmission>
 </robot>

@@ -1,6 +1,8 @@
 """The pilot's choice of damping functions before the run (paper section 6: "the
 planner will select the type of damping functions to be used as well as their
-parameterization")."""
+parameterization"), and 4.4: the "Frankenstein walk" of constant damping, the
+arm stretched out while the base travels, "needs to be avoided ... when lifting a
+heavy object")."""
 
 from __future__ import annotations
 
@@ -25,11 +27,35 @@ def fast_damping() -> dict[str, PiecewiseLinear]:
             "wrist_twist": arm}
 
 
-def choose_damping(given: dict[str, PiecewiseLinear] | None
+# A payload from this mass on is heavy: half the A251's nominal payload (paper 5.1:
+# 2.2 lb, 1 kg), where holding the arm stretched out costs the shoulder a sixth more
+# torque than the arm alone.
+HEAVY_PAYLOAD = 0.5  # kg
+
+
+def late_preshaping_damping() -> dict[str, PiecewiseLinear]:
+    """Damping for a heavy payload (figure 2's kind, paper 4.4): the base as in
+    `fast_damping`; the arm joints 6.0 beyond 1.5 m from the goal, falling to 0.3
+    within 0.5 m. Far from the goal the arm barely moves, holding the load close
+    over the base; it preshapes in the last half metre, as the base arrives."""
+    arm = PiecewiseLinear([0.5, 1.5], [0.3, 6.0])
+    return {"steer": PiecewiseLinear([], [0.5]), "drive": PiecewiseLinear([], [0.4]),
+            "waist": arm, "shoulder": arm, "elbow": arm, "wrist_tilt": arm,
+            "wrist_twist": arm}
+
+
+def choose_damping(given: dict[str, PiecewiseLinear] | None, payload: float = 0.0
                    ) -> tuple[dict[str, PiecewiseLinear], str]:
     """(damping functions by rate, reason): the scenario's when it gives them,
-    else `fast_damping`."""
+    `late_preshaping_damping` for a payload of HEAVY_PAYLOAD kg or more, else
+    `fast_damping`."""
     if given is not None:
         return given, "scenario damping kept: given explicitly"
+    if payload >= HEAVY_PAYLOAD:
+        return late_preshaping_damping(), (
+            f"late-preshaping damping (figure 2's kind): a {payload:g} kg payload is "
+            f"heavy (from {HEAVY_PAYLOAD:g} kg), so the arm stays in over the base "
+            f"and reaches out only within 0.5 m of the goal, not stretched out while "
+            f"the base travels (paper 4.4)")
     return fast_damping(), ("fast damping: the drive at its top speed, the arm "
                             "reaching out as the base nears the goal")

@@ -181,6 +181,16 @@ class Room:
     size: list[float] = _vec(5.0, 5.0)  # m; [x, y]
 
 
+@dataclasses.dataclass
+class DynamicsConfig:
+    """The paper's step 5 with torques (4): a discrete MultibodyPlant driven by a
+    velocity-tracking torque controller instead of the kinematic integrator."""
+
+    enabled: bool = False  # false: the kinematic integrator (the paper's runs); true: the plant's dynamics, gravity and contact
+    time_step: float = 0.001  # s; the plant's discrete step (divides the control period)
+    payload: float = 0.0  # kg; a mass held at the gripper (the A251's nominal payload: 1 kg)
+
+
 METHODS = ("default", "paper")
 CIRCULATION_SENSES = ("route", "goal")
 
@@ -203,6 +213,7 @@ class Scenario:
     extensions: ExtensionsConfig = field(default_factory=ExtensionsConfig)  # beyond the paper
     pilot: PilotConfig = field(default_factory=PilotConfig)  # section 6
     stop: StopConfig = field(default_factory=StopConfig)  # ending early
+    dynamics: DynamicsConfig = field(default_factory=DynamicsConfig)  # step 5 with torques
 
 
 def paper_method(s: Scenario) -> bool:

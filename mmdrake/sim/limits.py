@@ -29,6 +29,10 @@ MAX_CONTROL_PERIOD = 0.1  # s
 MAX_DURATION = 1000.0  # s; simulated time
 MAX_STEPS = 200_000  # control steps in a run: duration / control_period
 MIN_GOAL_TOLERANCE = 1.0e-4  # m (0.1 mm)
+# Dynamic mode (`dynamics`): the plant's log keeps 24 numbers a plant step.
+MIN_TIME_STEP = 1.0e-4  # s; dynamics.time_step
+MAX_PLANT_STEPS = 300_000  # plant steps in a dynamic run: duration / dynamics.time_step
+MAX_PAYLOAD = 2.0  # kg; dynamics.payload, twice the A251's nominal payload
 MAX_NAME = 100  # characters in a scenario's name (its output folder)
 MAX_POSES = 100  # robot poses drawn in a room view (`mmdrake run --poses`)
 

@@ -60,6 +60,8 @@ def simulate(built: MobileManipulatorDiagram, *,
     wall = time.perf_counter() - wall
     status = monitor.status or "timeout"
     traj = monitor.trajectory()
+    if s.dynamics.enabled:  # the plant's per-step log (mmdrake.sim.dynamics)
+        traj.update(built.integrator.trajectory(simulator.get_context()))
     events = [] if built.pilot is None else built.pilot.events(
         built.pilot.GetMyContextFromRoot(simulator.get_context()))
     report = make_report(built, status, traj, wall, pilot_events=events)
@@ -129,7 +131,7 @@ def make_report(built: MobileManipulatorDiagram, status: str, traj: dict,
     sim_time = float(t[-1]) if len(t) else 0.0
     ended = built.monitor.status_time if built.monitor.status_time is not None \
         else sim_time + h
-    return {
+    report = {
         "scenario": s.name,
         "status": status,
         "time_to_goal": float(built.monitor.status_time) if status == "reached" else None,
@@ -160,6 +162,9 @@ def make_report(built: MobileManipulatorDiagram, status: str, traj: dict,
         "seed": s.seed,
         "drake_version": importlib.metadata.version("drake"),
     }
+    if s.dynamics.enabled:
+        report["dynamics"] = built.integrator.report(traj)
+    return report
 
 
 def summary_line(report: dict) -> str:

@@ -241,6 +241,33 @@ def validate(s: Scenario, source: str = "<scenario>", *,
              f"must be positive, got {st.stuck_time}")
     _require(st.stuck_progress >= 0, source, "stop.stuck_progress",
              f"must not be negative, got {st.stuck_progress}")
+    _check_dynamics(s, source)
+
+
+def _check_dynamics(s: Scenario, source: str):
+    """The payload within its limit (on or off: the pilot's damping reads it);
+    with dynamics on, a plant step that divides the control period at least
+    twice, and the plant steps within their limit."""
+    d = s.dynamics
+    _require(isinstance(d.enabled, bool), source, "dynamics.enabled",
+             f"must be true or false, got {shorten(d.enabled)}")
+    _require(0.0 <= d.payload <= limits.MAX_PAYLOAD, source, "dynamics.payload",
+             f"must be in [0, {limits.MAX_PAYLOAD:g}] kg (limits.MAX_PAYLOAD), "
+             f"got {d.payload:g}")
+    if not d.enabled:
+        return
+    lo = limits.MIN_TIME_STEP
+    _require(lo <= d.time_step <= s.control_period / 2, source, "dynamics.time_step",
+             f"must be in [{lo:g} s (limits.MIN_TIME_STEP), half the control period "
+             f"({s.control_period / 2:g} s)], got {d.time_step:g}")
+    ratio = s.control_period / d.time_step
+    _require(abs(ratio - round(ratio)) <= 1e-9 * ratio, source, "dynamics.time_step",
+             f"must divide the control period ({s.control_period:g} s) into whole "
+             f"steps, got {d.time_step:g}")
+    steps = s.duration / d.time_step
+    _require(steps <= limits.MAX_PLANT_STEPS, source, "duration",
+             f"{s.duration:g} s at a {d.time_step:g} s plant step is {steps:.0f} plant "
+             f"steps; at most {limits.MAX_PLANT_STEPS} (limits.MAX_PLANT_STEPS)")
 
 
 def _check_controller(c, source: str):

@@ -36,6 +36,7 @@ from mmdrake.pilot.navigator import route_navigator
 from mmdrake.pilot.state import PilotEvent
 from mmdrake.pilot.supervisor import Pilot
 from mmdrake.sim import config as sc
+from mmdrake.sim.dynamics import DynamicRobot
 from mmdrake.sim.world import World
 
 
@@ -76,10 +77,12 @@ class Wiring:
         return system
 
     def add_integrator(self):
-        """The kinematic integrator holds the positions; SceneGraph's poses follow."""
+        """The kinematic integrator holds the positions (in dynamic mode the plant
+        does, mmdrake.sim.dynamics); SceneGraph's poses follow."""
         s, plant = self.s, self.world.plant
         q0 = self.robot.positions_from_dict(dataclasses.asdict(s.start))
-        integrator = self.add(SynchroDriveIntegrator(self.robot, s.control_period, q0),
+        integrator = self.add(DynamicRobot(s, q0) if s.dynamics.enabled else
+                              SynchroDriveIntegrator(self.robot, s.control_period, q0),
                               "integrator")
         self.position = integrator.GetOutputPort("position")
         to_pose = self.add(MultibodyPositionToGeometryPose(plant), "position_to_pose")
@@ -160,7 +163,7 @@ class Wiring:
         functions = None if given is None else damping_functions(given)
         if not self.pilot_on:
             return functions or damping_functions(sc.DampingConfig())
-        functions, reason = choose_damping(functions)
+        functions, reason = choose_damping(functions, self.s.dynamics.payload)
         self.pilot_events.append(PilotEvent(0.0, "damping", reason))
         return functions
 

@@ -38,7 +38,8 @@ class UsageError(Exception):
 # ---------------------------------------------------------------- run
 
 def _apply_overrides(scenario, args, source: str):
-    """Applies --goal/--duration/--seed and checks the result like the file itself.
+    """Applies --goal/--duration/--seed/--dynamics and checks the result like the
+    file itself.
 
     A value that the scenario check rejects is reported against its option.
     """
@@ -56,6 +57,9 @@ def _apply_overrides(scenario, args, source: str):
     if args.seed is not None:
         scenario.seed = int(args.seed)
         given["seed"] = clip(f"--seed {args.seed}", 40)
+    if getattr(args, "dynamics", False):
+        scenario.dynamics.enabled = True
+        given["dynamics"] = "--dynamics"
     if not given:
         return scenario
     try:

@@ -16,6 +16,7 @@ outputs (in --out, default out/<scenario name>/):
   front_view.png    front room view: the same poses seen from the front wall
   damping.png       each joint's damping function against distance to goal (fig. 2)
   time_plots.png    commanded joint rates, distance to goal and clearance over time
+                    (with --dynamics, the joints' efforts against their limits too)
   diagram.svg       the system diagram as built: systems and port connections (fig. 1)
 
 exit status: 0 the run finished and its outputs are written (whatever its status,
@@ -65,7 +66,8 @@ def add_run_parser(sub, func) -> argparse.ArgumentParser:
                "  mmdrake run fig7_distance_damping\n"
                "  mmdrake run fig5_one_obstacle --out /tmp/fig5 --no-html\n"
                "  mmdrake run scenarios/fig4_no_obstacles.yaml --goal 3.5 1.0 0.6 "
-               "--duration 12",
+               "--duration 12\n"
+               "  mmdrake run fig5_one_obstacle --dynamics",
         formatter_class=Formatter)
     run.add_argument("scenario", nargs="?", metavar="SCENARIO",
                      help="a scenario YAML file, or the name of a shipped one "
@@ -93,6 +95,10 @@ def add_run_parser(sub, func) -> argparse.ArgumentParser:
     over.add_argument("--duration", type=_finite_float, metavar="S",
                       help="the longest simulated time (s)")
     over.add_argument("--seed", type=int, metavar="N", help="the scenario's seed")
+    over.add_argument("--dynamics", action="store_true",
+                      help="dynamic mode: the robot as a MultibodyPlant with gravity, "
+                           "effort limits and contact, driven by a torque controller "
+                           "(the scenario's `dynamics: {enabled: true}`)")
     look = run.add_argument_group("recording and figures")
     look.add_argument("--fps", type=_finite_float, metavar="N",
                       help="frames per second of the recording (default 30)")

@@ -1,4 +1,5 @@
-"""The run against time: joint speeds, distance to goal and clearance."""
+"""The run against time: joint speeds, distance to goal and clearance, and in
+dynamic mode the joints' efforts against their limits."""
 
 from __future__ import annotations
 
@@ -10,10 +11,13 @@ from mmdrake.outputs.figures.common import DPI, TIP_COLOR, figure_size, rate_lab
 
 
 def time_plots(result):
-    """Joint speeds, distance to goal and clearance against time."""
+    """Joint speeds, distance to goal and clearance against time; in dynamic mode
+    a fifth panel: each joint's applied effort over its limit."""
     built, traj = result.built, result.trajectory
     t, rates = traj["t"], traj["rates"]
-    fig, axs = plt.subplots(4, 1, figsize=figure_size("time_plots"), dpi=DPI, sharex=True)
+    dynamic = "plant_log" in traj
+    fig, axs = plt.subplots(5 if dynamic else 4, 1, figsize=figure_size("time_plots"),
+                            dpi=DPI, sharex=True)
     i_drive = RATES.index("drive")
     i_steer = RATES.index("steer")
     ax = axs[0]
@@ -65,10 +69,32 @@ def time_plots(result):
                 va="center", color="0.4")
         ax.set_yticks([])
     ax.set_ylabel("clearance (m)")
-    ax.set_xlabel("time (s)")
+    if dynamic:
+        effort_panel(axs[4], built.integrator, traj)
+    axs[-1].set_xlabel("time (s)")
     for ax in axs:
         ax.grid(True, color="0.9", lw=0.6)
         if len(t):
             ax.set_xlim(t[0], t[-1])
     fig.tight_layout()
     return fig
+
+
+def effort_panel(ax, dynamic_robot, traj):
+    """Each joint's applied effort over its effort limit (the plant's log, drawn at
+    most every 10 ms), the limits at +-1."""
+    t = traj["plant_t"]
+    efforts = dynamic_robot.applied_efforts(traj)
+    every = max(1, len(t) // 2000)
+    names, limits = dynamic_robot.joint_names, dynamic_robot.effort_limits
+    for i, (name, limit) in enumerate(zip(names, limits, strict=True)):
+        unit = "N" if name.startswith("base_") else "N m"
+        ax.plot(t[::every], efforts[::every, i] / limit, lw=1.1,
+                label=f"{rate_label(name)} ({limit:.3g} {unit})")
+    for y in (-1.0, 1.0):
+        ax.axhline(y, color="k", ls="--", lw=0.9)
+    ax.text(0.005, 0.93, "effort limits (the plant clips at them)", transform=ax.transAxes,
+            fontsize=7, va="top", color="0.3")
+    ax.set_ylabel("effort / limit")
+    ax.set_ylim(-1.15, 1.15)
+    ax.legend(fontsize=7, loc="lower right", ncol=4)
