@@ -2,26 +2,27 @@
 MultibodyPlant, driven from MoveRobot's rates by a velocity-tracking torque
 controller.
 
-    rates ─> RateReference ─> InverseDynamicsController ─> EffortLimits ─> plant
-                  ^ position        ^ state (every plant step)           │ state
-                  └──── PlantSampler (every control period) <────────────┘
-                              └─> position (what the schemas read)
+    rates ─> RateReference ─> InverseDynamicsController ─ actuation ─> plant ─┐
+               ^ position        ^ state (every plant step)                  │
+               └──── PlantSampler (every control period) <───────────────────┘
+                          └─> position (what the schemas read)
 
 `DynamicRobot` stands in the diagram where the kinematic integrator stands, with
 the same ports (`rates` in, `position` out), so the reactive layer (every schema,
 MoveRobot, the rate chain) is the same in both modes. The plant carries the
-model's masses and inertias, gravity, an actuator on every joint with its effort
-limit (the model's estimates), and the obstacles as collision geometry: point
-contact (Drake's compliant point contact, solved by SAP's lagged approximation),
-the robot's own pairs filtered as in the kinematic world (only robot.SELF_PAIRS
-touch). The synchro-drive base is driven by forces on its x and y joints whose
-magnitude is limited by the wheels' traction; the wheels' heading is a joint
-with its own actuator.
+model's masses and inertias, gravity, an actuator on every joint whose effort the
+plant clips at its limit (the model's estimates), and the obstacles as collision
+geometry: point contact (Drake's compliant point contact, solved by SAP's lagged
+approximation), the robot's own pairs filtered as in the kinematic world (only
+robot.SELF_PAIRS touch). The synchro-drive base is driven by forces on its x and
+y joints limited by the wheels' traction; the wheels' heading is a joint with its
+own actuator.
 
 The controller is Drake's InverseDynamicsController with no position or integral
 gain: tau = M(q) kd (v_d - v) + C(q, v) v - tau_g(q), the plant itself its model
-(it knows the payload), so gravity is compensated exactly and each joint's
-velocity error decays at the rate kd until an effort limit is reached.
+(so it knows the payload): gravity is compensated exactly and each joint's
+velocity error decays at the rate kd until an effort limit is reached. Between
+control steps only Drake's C++ systems run (the plant, the controller, the log).
 """
 
 from __future__ import annotations
@@ -188,7 +189,8 @@ class DynamicRobot(Diagram):
         """The run report's `dynamics` object, from a run's `trajectory`."""
         out = {"time_step": self.time_step, "contact_model": "point (Drake's compliant "
                "point contact, SAP lagged)", "robot_mass": self.mass,
-               "traction_limit": self.traction, "plant_steps": int(len(traj["plant_t"]))}
+               "traction_limit": self.traction,
+               "plant_steps": max(len(traj["plant_t"]) - 1, 0)}
         out.update(effort_summary(traj["plant_log"], self.time_step, self.joint_names,
                                   self.effort_limits))
         out["contact_force_peaks"] = self.contacts.summary()

@@ -69,6 +69,8 @@ def effort_summary(data: np.ndarray, time_step: float, names: list[str],
     max_rate_error, rms_rate_error: the joint's velocity against its commanded
     velocity (rad/s, m/s)."""
     n = len(names)
+    # One sample a step from t = 0 to the end: the last repeats the last step's.
+    data = data[:, :-1] if data.shape[1] > 1 else data
     asked, applied, error = (np.abs(data[k * n:(k + 1) * n]) for k in range(3))
     empty = applied.shape[1] == 0
 
