@@ -114,6 +114,8 @@ def _options(args, variants: dict) -> BenchOptions:
 def _handle(args) -> int:
     variants = dict(_parse_variant(v) for v in args.variant) if args.variant \
         else {"default": {}}
+    if args.dynamics:  # the dynamic mode beside the variants (issue 20)
+        variants["dynamics"] = {"dynamics": {"enabled": True}}
     if args.write_scene is not None:
         return _write_scene(args, variants)
     opts = _options(args, variants)
@@ -217,6 +219,9 @@ def register_cli(sub) -> None:
                    help="a controller variant: scenario overrides as a YAML file or "
                         "inline YAML, run over the same scenes and reported side by "
                         "side (repeatable; default one variant 'default' = {})")
+    p.add_argument("--dynamics", action="store_true",
+                   help="add the variant dynamics='{dynamics: {enabled: true}}': the "
+                        "dynamic mode (a MultibodyPlant at a 1 ms step) beside the others")
     p.add_argument("--workers", type=_positive, metavar="W",
                    help="local processes for the suite (default: every core; 1 runs "
                         "serially in this process)")
