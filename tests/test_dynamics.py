@@ -274,3 +274,11 @@ def test_run_dynamics_writes_the_dynamics_report(tmp_path, capsys):
                                       "elbow", "wrist_tilt", "wrist_twist"}
     assert d["plant_steps"] == 2000 and d["contact_model"].startswith("point")
     assert (out / "time_plots.png").exists()
+
+
+def test_bench_dynamics_runs_the_dynamic_variant_beside_the_default(tmp_path, capsys):
+    assert cli.main(["bench", "--only", "suite", "--scenes", "1", "--k", "0",
+                     "--dynamics", "--workers", "1", "--out", str(tmp_path)]) == 0
+    rows = json.loads((tmp_path / "report.json").read_text())["suite"]["summary"]
+    assert [r["variant"] for r in rows] == ["default", "dynamics"]
+    assert all(r["errors"] == 0 for r in rows)
