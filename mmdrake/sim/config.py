@@ -186,9 +186,9 @@ class DynamicsConfig:
     """The paper's step 5 with torques (4): a discrete MultibodyPlant driven by a
     velocity-tracking torque controller instead of the kinematic integrator."""
 
-    enabled: bool = False  # false: the kinematic integrator (the paper's runs); true: the plant's dynamics, gravity and contact
+    enabled: bool = False  # `false`: the kinematic integrator (the paper's runs), `true`: the plant's dynamics, gravity and contact
     time_step: float = 0.001  # s; the plant's discrete step (divides the control period)
-    payload: float = 0.0  # kg; a mass held at the gripper (the A251's nominal payload: 1 kg)
+    payload: float = 0.0  # kg; a mass held at the gripper, up to 2 (the A251's nominal 1); from 0.5 the pilot preshapes late
 
 
 METHODS = ("default", "paper")
