@@ -140,6 +140,9 @@ def test_paper_runs_reach_in_dynamic_mode_within_their_limits(paper_dynamic, key
         assert d["peak_efforts"][name] <= limit + 1e-9, name
         if not name.startswith("base_"):
             assert d["time_at_limit"][name] < 0.05, name
+    # The start from rest asks the base for more than its traction: the plant clips.
+    assert d["peak_asked_efforts"]["base_x"] > d["effort_limits"]["base_x"]
+    assert d["peak_efforts"]["base_x"] == pytest.approx(d["effort_limits"]["base_x"])
     assert d["contact_force_peaks"] == []
     json.dumps(dynamic.report)  # JSON-ready
 
