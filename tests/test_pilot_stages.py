@@ -11,6 +11,7 @@ import pytest
 from mmdrake.core.damping import PiecewiseLinear
 from mmdrake.core.robot import MIN_CONTACT_FREE_GOAL_HEIGHT
 from mmdrake.pilot import stages
+from mmdrake.pilot import state as state_module
 from mmdrake.pilot.config import PilotConfig
 from mmdrake.pilot.damping_choice import choose_damping, fast_damping
 from mmdrake.pilot.motion_plan import (
@@ -319,6 +320,100 @@ def test_passed_allows_for_the_rounding_of_summed_periods():
     assert not passed(1.49, 1.5)
 
 
+# PLANNING, the timed motion's search after the start.
+
+class Search:
+    """A search stand-in: done after `units` units of work, with `motion`; it
+    records the budgets it is given."""
+
+    def __init__(self, units, motion=None):
+        self.units, self.result, self.budgets = units, motion, []
+        self.done, self.motion = False, None
+
+    def advance(self, budget=None):
+        self.budgets.append(budget)
+        self.units -= math.inf if budget is None else budget
+        if self.units <= 0:
+            self.done, self.motion = True, self.result
+        return self.done
+
+
+def planning(search, route=None):
+    p = Plans(GOAL, None, None if route is None else (lambda: route), search=search)
+    p.prepare()
+    return p
+
+
+def test_a_search_unfinished_before_the_start_holds_the_base_while_it_goes_on():
+    search = Search(state_module.PRESTART_PLAN + 1, straight_motion())
+    p = planning(search)
+    assert search.budgets == [state_module.PRESTART_PLAN] and p.planning
+    new, events = step(state(), reading(0.0), RULES, p)
+    assert new.stage == Stage.PLANNING and new.route_time == 0.0
+    assert actions(events) == ["planning"]
+    assert search.budgets == [state_module.PRESTART_PLAN]  # no budget at the start
+
+
+def test_the_search_gets_one_budget_a_check_and_the_found_motion_is_driven():
+    """Drake evaluates a check's transition twice: the second gets no budget; the
+    check after the search ends starts the timed motion from its beginning."""
+    motion = straight_motion()
+    search = Search(state_module.PRESTART_PLAN + 2 * state_module.PLAN_BUDGET, motion)
+    p = planning(search)
+    s = state(Stage.PLANNING, best=3.0)
+    first = step(s, reading(0.1, d=3.0), RULES, p)
+    assert step(s, reading(0.1, d=3.0), RULES, p) == first
+    assert first[0].stage == Stage.PLANNING and first[1] == ()
+    new, events = step(first[0], reading(0.2, d=3.0), RULES, p)
+    assert search.budgets[1:] == [state_module.PLAN_BUDGET] * 2
+    assert new.stage == Stage.TIMED and new.index == 0 and new.routes == 1
+    assert new.route_best == motion.arc[-1] and new.route_time == 0.2
+    assert actions(events) == ["route"] and "after the start" in events[0].reason
+
+
+def test_a_search_without_a_motion_or_too_long_hands_the_base_to_the_schemas():
+    p = planning(Search(state_module.PRESTART_PLAN + 1, None))
+    new, events = step(state(Stage.PLANNING, best=3.0), reading(0.1, d=3.0), RULES, p)
+    assert new.stage == Stage.NOMINAL and new.best_time == 0.1
+    assert actions(events) == ["planning done"]
+    search = Search(math.inf)
+    p = planning(search)
+    s = state(Stage.PLANNING, best=3.0)
+    t = 0.1 * round(stages.PLAN_PATIENCE / 0.1)
+    assert step(s, reading(t - 0.1, d=3.0), RULES, p)[0].stage == Stage.PLANNING
+    new, events = step(s, reading(t, d=3.0), RULES, p)
+    assert new.stage == Stage.NOMINAL and actions(events) == ["planning stopped"]
+    step(new, reading(t + 0.1, d=3.0), RULES, p)  # let go at the next check
+    assert not p.planning and len(search.budgets) == 3
+
+
+def test_the_navigator_gets_its_budget_every_check_until_it_is_ready():
+    class Deferred(Route):
+        def __init__(self, cells):
+            super().__init__()
+            self.cells, self.budgets = cells, []
+
+        @property
+        def ready(self):
+            return self.cells <= 0
+
+        def advance(self, budget=None):
+            self.budgets.append(budget)
+            self.cells -= math.inf if budget is None else budget
+            return self.ready
+
+    nav = Deferred(state_module.PRESTART_NAV + state_module.NAV_BUDGET)
+    p = planning(None, nav)
+    assert p.navigator() is None  # not ready: no route, no heading
+    s = state(best=1.0)
+    step(s, reading(0.1), RULES, p)
+    step(s, reading(0.1), RULES, p)
+    assert nav.budgets == [state_module.PRESTART_NAV, state_module.NAV_BUDGET]
+    assert p.navigator() is nav
+    step(s, reading(0.2), RULES, p)
+    assert len(nav.budgets) == 2
+
+
 # What each stage does to the schemas.
 
 def test_each_stage_sets_the_schemas():
@@ -332,7 +427,7 @@ def test_each_stage_sets_the_schemas():
                                                    waypoint_gain=ROUTE_GAIN)
     assert s[Stage.FINAL] == stages.SchemaSettings(repulsion_scale=FINAL_REPULSION)
     assert s[Stage.UNWIND] == stages.SchemaSettings(unwind=1.0)
-    for stage in (Stage.NOMINAL, Stage.TIMED, Stage.FAILED):
+    for stage in (Stage.NOMINAL, Stage.TIMED, Stage.FAILED, Stage.PLANNING):
         assert s[stage] == stages.SchemaSettings()
 
 
@@ -394,6 +489,31 @@ def test_the_timed_motion_is_planned_at_construction_with_plan_first(robot):
                  motion_plan=plan).planned_motion is None and not calls
     pilot = Pilot(PilotConfig(), robot, GOAL, motion_plan=plan)
     assert calls == [1] and len(pilot.planned_motion.states) == 41
+
+
+def test_the_pilot_holds_the_base_while_it_plans_then_drives_the_motion(robot):
+    """A search that needs 2 checks' budgets after the start: the base command is
+    zero rates (held, on) until the check that finds the motion, then the motion's."""
+    from pydrake.systems.analysis import Simulator
+
+    from mmdrake.pilot.supervisor import Pilot
+
+    search = Search(state_module.PRESTART_PLAN + 2 * state_module.PLAN_BUDGET,
+                    straight_motion())
+    pilot = Pilot(PilotConfig(), robot, GOAL, motion_plan=lambda: search)
+    assert pilot.planned_motion is None
+    simulator = Simulator(pilot)
+    context = simulator.get_mutable_context()
+    pilot.GetInputPort("position").FixValue(context, np.zeros(robot.nq))
+    pilot.GetInputPort("goal_distance").FixValue(context, [3.0])
+    commands = []
+    for t in (0.05, 0.15, 0.25):
+        simulator.AdvanceTo(t)
+        commands.append(list(pilot.GetOutputPort("base_command").Eval(context)))
+    assert commands[0] == commands[1] == [0.0, 0.0, 1.0]
+    assert commands[2][2] == 1.0 and commands[2][1] > 0.5
+    assert actions(pilot.events(context)) == ["planning", "route"]
+    assert pilot.planned_motion is search.motion
 
 
 def test_the_events_live_in_the_context(robot):

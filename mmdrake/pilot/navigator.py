@@ -54,17 +54,35 @@ def footprint(shape, position, top: float = BASE_HEIGHT) -> tuple | None:
 
 
 class BaseMap:
-    """The base's clearance on a grid of `cell` (m) over [lo, hi]^2: for each cell
-    centre, its distance to the nearest footprint less BASE_RADIUS (m). With `top`
-    above the base's height, obstacles up to it count too (the arm, carried over
-    the base, meets them)."""
+    """The base's clearance on a grid of `cell` (m) laid over the room [lo, hi]^2:
+    for each cell centre, its distance to the nearest footprint less BASE_RADIUS
+    (m). With `top` above the base's height, obstacles up to it count too (the arm,
+    carried over the base, meets them). With `window` (x0, y0, x1, y1) in m, only
+    the room's cells that window covers are kept: the same cells, with the same
+    values, as on the whole room's grid, so planning on a window costs its area,
+    not the room's. `axis` and `axis_y` are the kept cells' centres along x and y;
+    `bounds` (x0, y0, x1, y1) is the edge of the kept cells."""
 
     def __init__(self, obstacles: Sequence, lo: float, hi: float,
-                 cell: float = 0.05, top: float = BASE_HEIGHT):
+                 cell: float = 0.05, top: float = BASE_HEIGHT, window=None):
         self.lo, self.cell = float(lo), float(cell)
         n = int(round((hi - lo) / cell))
-        self.axis = self.lo + cell * (np.arange(n) + 0.5)
-        X, Y = np.meshgrid(self.axis, self.axis, indexing="ij")
+        if window is None:
+            i0, j0, i1, j1 = 0, 0, n, n
+        else:
+            x0, y0, x1, y1 = window
+            i0, j0 = (min(max(int(math.floor((v - lo) / cell)), 0), n) for v in (x0, y0))
+            i1, j1 = (min(max(int(math.ceil((v - lo) / cell)), 0), n) for v in (x1, y1))
+            i1, j1 = max(i1, i0 + 1), max(j1, j0 + 1)
+        self.room_cells = n
+        self.offset = (i0, j0)
+        self.axis = self.lo + cell * (np.arange(i0, i1) + 0.5)
+        self.axis_y = self.lo + cell * (np.arange(j0, j1) + 0.5)
+        self.bounds = (self.lo + cell * i0, self.lo + cell * j0,
+                       self.lo + cell * i1, self.lo + cell * j1)
+        self.whole = (i0, j0, i1, j1) == (0, 0, n, n)
+        self._last = (i1 - i0 - 1, j1 - j0 - 1)
+        X, Y = np.meshgrid(self.axis, self.axis_y, indexing="ij")
         self.X, self.Y = X, Y
         distance = np.full(X.shape, np.inf)
         for ob in obstacles:
@@ -77,18 +95,18 @@ class BaseMap:
             else:
                 d = np.hypot(np.maximum(np.abs(X - x) - ext[0], 0.0),
                              np.maximum(np.abs(Y - y) - ext[1], 0.0))
-            distance = np.minimum(distance, d)
+            np.minimum(distance, d, out=distance)
         self.clearance = distance - BASE_RADIUS
 
     def index(self, x: float, y: float) -> tuple[int, int]:
         """The cell holding (x, y), clamped to the grid."""
-        n = len(self.axis) - 1
-        i = int((x - self.lo) / self.cell)
-        j = int((y - self.lo) / self.cell)
-        return min(max(i, 0), n), min(max(j, 0), n)
+        i = int((x - self.lo) / self.cell) - self.offset[0]
+        j = int((y - self.lo) / self.cell) - self.offset[1]
+        ni, nj = self._last
+        return (0 if i < 0 else ni if i > ni else i), (0 if j < 0 else nj if j > nj else j)
 
     def point(self, i: int, j: int) -> np.ndarray:
-        return np.array([self.axis[i], self.axis[j]])
+        return np.array([self.axis[i], self.axis_y[j]])
 
 
 def goal_region(base_map: BaseMap, goal, slack: float = 0.0,
@@ -98,57 +116,131 @@ def goal_region(base_map: BaseMap, goal, slack: float = 0.0,
     base's top, and with the goal's bearing within +-`waist_limit` (the base never
     turns, so the waist alone points the arm: its range leaves a blind sector)."""
     goal = np.asarray(goal, dtype=float)
-    dx, dy = goal[0] - base_map.X, goal[1] - base_map.Y
+    reach = horizontal_reach(goal[2]) - slack
+    region = np.zeros(base_map.clearance.shape, dtype=bool)
+    # Only the cells of the box round the reach can be in it (one cell more each side).
+    i0, j0 = base_map.index(goal[0] - reach, goal[1] - reach)
+    i1, j1 = base_map.index(goal[0] + reach, goal[1] + reach)
+    box = (slice(max(i0 - 1, 0), i1 + 2), slice(max(j0 - 1, 0), j1 + 2))
+    dx, dy = goal[0] - base_map.X[box], goal[1] - base_map.Y[box]
     to_goal = np.hypot(dx, dy)
-    near = (base_map.clearance > 0) & (to_goal <= horizontal_reach(goal[2]) - slack)
+    near = (base_map.clearance[box] > 0) & (to_goal <= reach)
     near &= np.abs(np.arctan2(dy, dx)) <= waist_limit
     if goal[2] < BASE_HEIGHT:
         near &= to_goal > BASE_RADIUS + 0.02
-    return near
+    region[box] = near
+    return region
+
+
+class CostToGo:
+    """The cost-to-go to the `target` cells of a grid over its cells of finite
+    `step_cost`: a step to one of the 8 neighbours costs its length (`cell` or its
+    diagonal) times the step cost of the cell it leaves. The result is the
+    shortest-route fixpoint that relaxing every step until nothing changes ends at
+    (every such relaxation from infinity ends at the same floats), found frontier
+    by frontier in order of cost (Dial's buckets, one cell's length wide), so the
+    work follows the cells reached and can be spread: `advance(budget)` relaxes
+    the frontiers of about `budget` cells and returns whether it is done."""
+
+    def __init__(self, step_cost: np.ndarray, target: np.ndarray, cell: float):
+        ni, nj = step_cost.shape
+        width = nj + 2
+        padded = np.full((ni + 2, width), np.inf)  # a blocked border: no bounds checks
+        padded[1:-1, 1:-1] = step_cost
+        self._step = padded.ravel()
+        self._cost = np.full(padded.size, np.inf)
+        self.cost = self._cost.reshape(padded.shape)[1:-1, 1:-1]
+        self._width = width
+        self._offsets = np.array([di * width + dj for di, dj in _STEPS])[:, None]
+        self._lengths = np.array([cell * math.hypot(di, dj) for di, dj in _STEPS])[:, None]
+        self._bucket = float(cell)
+        self._nodes = np.flatnonzero(np.pad(target, 1))
+        self._keys = np.zeros(self._nodes.size, dtype=np.int64)
+        self._cost[self._nodes] = 0.0
+        self._stamp = np.zeros(padded.size, dtype=np.int64)
+        self.relaxed = 0  # cells whose steps were relaxed, in all
+
+    @property
+    def done(self) -> bool:
+        return self._nodes.size == 0
+
+    def frontier(self) -> float:
+        """A lower bound on the cost of every cell not final yet (inf when done)."""
+        return self._bucket * self._keys.min() if self._keys.size else math.inf
+
+    def _distinct(self, cells: np.ndarray) -> np.ndarray:
+        """`cells` without repeats (the last of each kept, in order)."""
+        order = np.arange(cells.size)
+        self._stamp[cells] = order
+        return cells[self._stamp[cells] == order]
+
+    def advance(self, budget: int | None = None, source=None) -> bool:
+        """Relaxes frontiers, cheapest first, until done, about `budget` cells are
+        relaxed, or the cost of the cell `source` (i, j) is final."""
+        cost, keys = self._cost, self._keys
+        flat = None if source is None else (source[0] + 1) * self._width + source[1] + 1
+        while keys.size and (budget is None or budget > 0) and (
+                flat is None or self._bucket * keys.min() <= cost[flat]):
+            first = keys == keys.min()
+            nodes = self._distinct(self._nodes[first])
+            self._nodes, keys = self._nodes[~first], keys[~first]
+            to = nodes[None, :] + self._offsets
+            reach = (cost[nodes][None, :] + self._lengths * self._step[to]).ravel()
+            to = to.ravel()
+            better = reach < cost[to]
+            to = to[better]
+            np.minimum.at(cost, to, reach[better])
+            to = self._distinct(to)
+            self._nodes = np.concatenate((self._nodes, to))
+            keys = np.concatenate((keys, (cost[to] / self._bucket).astype(np.int64)))
+            self.relaxed += nodes.size
+            if budget is not None:
+                budget -= nodes.size
+        self._keys = keys
+        return self.done
 
 
 class Navigator:
     """Cost-to-go to the goal region over a BaseMap (see the module docstring).
 
     `only_from` (x, y): stop as soon as that point's cost is final (the rest of the
-    grid may then be higher than its true cost-to-go).
+    grid may then be higher than its true cost-to-go). `deferred`: nothing is
+    relaxed yet; `advance(budget)` does the work in parts (`CostToGo`) and `ready`
+    tells when it is done (reading the costs before finishes the work at once).
     """
 
     def __init__(self, base_map: BaseMap, goal, *, comfort: float = 0.2,
                  penalty: float = 4.0, slack: float = 0.1,
-                 waist_limit: float = math.pi, only_from=None):
+                 waist_limit: float = math.pi, only_from=None, deferred: bool = False):
         self.map = base_map
         c = base_map.clearance
-        free = c > 0
         step_cost = 1.0 + penalty * np.clip((comfort - c) / comfort, 0.0, 1.0)
-        step_cost[~free] = np.inf
+        step_cost[~(c > 0)] = np.inf
         target = goal_region(base_map, goal, slack, waist_limit)
         if not target.any():
             target = goal_region(base_map, goal)
-        cost = np.where(target, 0.0, np.inf)
-        h = base_map.cell
-        source = None if only_from is None else base_map.index(*only_from)
-        steps = []  # per step: the cells it goes from and to, and its cost there
-        for di, dj in _STEPS:
-            src = (slice(max(-di, 0), cost.shape[0] - max(di, 0)),
-                   slice(max(-dj, 0), cost.shape[1] - max(dj, 0)))
-            dst = (slice(max(di, 0), cost.shape[0] - max(-di, 0)),
-                   slice(max(dj, 0), cost.shape[1] - max(-dj, 0)))
-            steps.append((src, dst, (h * math.hypot(di, dj) * step_cost)[dst]))
-        sweeps = 0
-        while True:
-            # Every step costs at least h, so after n sweeps every route of cost
-            # below n h is found: `only_from`'s cost is then final.
-            sweeps += 1
-            if source is not None and sweeps * h > cost[source]:
-                break
-            last = cost.copy()
-            for src, dst, length in steps:  # in place: a sweep carries costs further
-                np.minimum(cost[dst], cost[src] + length, out=cost[dst])
-            if np.array_equal(last, cost):
-                break
-        self.cost = cost
+        self._search = CostToGo(step_cost, target, base_map.cell)
         self._comfort = float(comfort)
+        self._partial = only_from is not None
+        if only_from is not None:
+            self._search.advance(source=base_map.index(*only_from))
+        elif not deferred:
+            self._search.advance()
+
+    @property
+    def ready(self) -> bool:
+        return self._search.done
+
+    def advance(self, budget: int | None = None) -> bool:
+        """Relaxes about `budget` more cells (all, with None); whether it is done."""
+        return self._search.advance(budget)
+
+    @property
+    def cost(self) -> np.ndarray:
+        """The cost-to-go of every cell (m, penalised; inf off the routes)."""
+        if not self._partial:
+            self._search.advance()
+        return self._search.cost
 
     def cost_at(self, x: float, y: float) -> float:
         """The route length (penalised, m) from (x, y) to the goal region."""
@@ -176,10 +268,10 @@ class Navigator:
         margin = min(0.5 * self._comfort, self.map.clearance[i, j] - 1e-6)
         best = None
         travelled = 0.0
-        n = cost.shape[0]
+        ni, nj = cost.shape
         while travelled < lookahead and cost[i, j] > 0:
             options = [(cost[i + di, j + dj], i + di, j + dj) for di, dj in _STEPS
-                       if 0 <= i + di < n and 0 <= j + dj < n]
+                       if 0 <= i + di < ni and 0 <= j + dj < nj]
             c, i2, j2 = min(options)
             if not c < cost[i, j]:
                 break
@@ -194,6 +286,7 @@ class Navigator:
 def route_navigator(obstacles, room_size: float, goal, waist_limit: float) -> Navigator:
     """The pilot's navigator on a room of `room_size` (m): routes keeping
     ROUTE_CLEARANCE where they can, to base positions from which the waist, within
-    +-`waist_limit`, points the arm at the goal."""
+    +-`waist_limit`, points the arm at the goal; deferred (the pilot spreads its
+    work over its checks, `Navigator.advance`)."""
     return Navigator(BaseMap(obstacles, 0.0, room_size), goal, comfort=ROUTE_CLEARANCE,
-                     waist_limit=waist_limit)
+                     waist_limit=waist_limit, deferred=True)

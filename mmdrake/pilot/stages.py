@@ -8,8 +8,9 @@ its conditions in a fixed order (the first that holds wins). `schema_settings`
 is what each stage does to the schemas. The rules:
 
 - NOMINAL: at the start with `plan_first`, a route (the timed motion, else the
-  navigator's). When the end effector makes no progress for `patience`: unwind a
-  waist held at its limit with the goal's bearing past it (at most MAX_UNWINDS);
+  navigator's), or PLANNING while the timed motion's search goes on. When the
+  end effector makes no progress for `patience`: unwind a waist held at its
+  limit with the goal's bearing past it (at most MAX_UNWINDS);
   else, within FINAL_RANGE of the goal, the final approach (the stall is the
   arm's: the repulsive fields balance the goal's pull); else a route; else the
   escapes.
@@ -19,6 +20,9 @@ is what each stage does to the schemas. The rules:
 - ROUTE (the navigator's) and TIMED (the timed motion): end at the goal's reach;
   when neither the route's progress nor the end effector's goes on for
   `patience`, ROUTE escapes and TIMED hands the base back to the schemas.
+- PLANNING: the base held while the search goes on, PLAN_BUDGET units of work a
+  check (counted, not timed: the same run every time); then TIMED, or NOMINAL
+  without a motion or after PLAN_PATIENCE.
 - ESCAPING: back to NOMINAL once progress resumes; after FOLLOW_AFTER, boundary
   following; FOLLOWING: back to NOMINAL once progress resumes. Either gives up
   (FAILED) once the escapes have been on for `give_up_after` in all.
@@ -32,7 +36,15 @@ import math
 import numpy as np
 
 from mmdrake.pilot.motion_plan import nearest_state
-from mmdrake.pilot.state import PilotEvent, PilotState, Plans, Reading, Rules, Stage
+from mmdrake.pilot.state import (
+    PLAN_BUDGET,
+    PilotEvent,
+    PilotState,
+    Plans,
+    Reading,
+    Rules,
+    Stage,
+)
 
 FINAL_RANGE = 0.25  # m: a stall nearer the goal than this starts the final approach
 FINAL_REPULSION = 0.1  # (factor): the repulsive fields' scale in the final approach
@@ -48,6 +60,7 @@ ESCAPE_AVOID_PAST = 1.0  # (gain): avoid-past added while escaping or following
 FOLLOW_AFTER = 4.0  # s: escaping this long without progress, follow the boundary
 FOLLOW_GOAL_SCALE = 0.3  # (factor): the goal's pull while following the boundary
 FOLLOW_CIRCULATION = 3.0  # (factor): the circulation while following the boundary
+PLAN_PATIENCE = 3.0  # s: the base held this long at most while the timed motion is searched
 
 Transition = tuple[PilotState, tuple[PilotEvent, ...]]
 
@@ -104,6 +117,7 @@ def aim(state: PilotState, t: float, period: float) -> tuple[float, float]:
 def step(state: PilotState, reading: Reading, rules: Rules, plans: Plans) -> Transition:
     """The pilot's check: the progress noted, then the stage's transition; the
     time with the escapes on grows by the check period while they are on."""
+    plans.work(round(reading.time / rules.check_period), state.stage)
     if state.stage == Stage.FAILED:
         return state, ()
     if reading.goal_distance < state.best - rules.progress:
@@ -184,13 +198,30 @@ def _start_route(s: PilotState, r: Reading, rules: Rules, plans: Plans
     if s.routes >= MAX_ROUTES:
         return None
     t = r.time
-    if t == 0.0 and plans.motion is not None and plans.arc[-1] >= max(ROUTE_MIN, 1e-9):
-        length = plans.arc[-1]
-        return _to(s, t, "route", f"planned before the start: a timed motion of the "
-                   f"base, {plans.motion.duration:.2f} s and {length:.2f} m to the "
-                   "goal's reach, driven along while the schemas move the arm",
-                   stage=Stage.TIMED, routes=s.routes + 1, route_best=float(length),
-                   route_time=t, index=0)
+    if t == 0.0 and plans.planning:
+        return _to(s, t, "planning", f"the timed motion's search goes on after the start, "
+                   f"{PLAN_BUDGET} units of work a check, the base held meanwhile (at "
+                   f"most {PLAN_PATIENCE:.1f} s)", stage=Stage.PLANNING, route_time=t)
+    if t == 0.0 and (to := _timed_start(s, t, plans, "planned before the start")):
+        return to
+    return _navigator_route(s, r, rules, plans)
+
+
+def _timed_start(s: PilotState, t: float, plans: Plans, when: str) -> Transition | None:
+    """The timed motion driven from its start, if one was found long enough to matter."""
+    if plans.motion is None or not plans.arc[-1] >= max(ROUTE_MIN, 1e-9):
+        return None
+    length = plans.arc[-1]
+    return _to(s, t, "route", f"{when}: a timed motion of the base, "
+               f"{plans.motion.duration:.2f} s and {length:.2f} m to the goal's reach, "
+               "driven along while the schemas move the arm", stage=Stage.TIMED,
+               routes=s.routes + 1, route_best=float(length), route_time=t, index=0)
+
+
+def _navigator_route(s: PilotState, r: Reading, rules: Rules, plans: Plans
+                     ) -> Transition | None:
+    """The navigator's route from the base, once its cost-to-go is done."""
+    t = r.time
     nav = plans.navigator()
     if nav is None:
         return None
@@ -261,6 +292,23 @@ def _timed(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:
     return s, ()
 
 
+def _planning(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:
+    """The base held while the timed motion's search goes on (Plans.work gives it
+    its budget at each check): driven once found, else handed to the schemas,
+    also when the search takes longer than PLAN_PATIENCE."""
+    t = r.time
+    if plans.planning:
+        if not passed(t - s.route_time, PLAN_PATIENCE):
+            return s, ()
+        return _to(s, t, "planning stopped", f"no timed motion found in "
+                   f"{PLAN_PATIENCE:.1f} s: the schemas drive the base",
+                   stage=Stage.NOMINAL, best=math.inf, best_time=t)
+    to = _timed_start(s, t, plans, f"planned in {t - s.route_time:.1f} s after the start")
+    return to or _to(s, t, "planning done", "no timed motion to the goal's reach: the "
+                     "schemas drive the base", stage=Stage.NOMINAL, best=math.inf,
+                     best_time=t)
+
+
 def _resume_by(s: PilotState, rules: Rules) -> float:
     """The progress that ends the escapes: `resume`, or half the distance the
     escapes started from when that is less (near the goal)."""
@@ -299,4 +347,4 @@ def _following(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transit
 
 _BY_STAGE = {Stage.NOMINAL: _nominal, Stage.FINAL: _final, Stage.UNWIND: _unwind,
              Stage.ROUTE: _route, Stage.TIMED: _timed, Stage.ESCAPING: _escaping,
-             Stage.FOLLOWING: _following}
+             Stage.FOLLOWING: _following, Stage.PLANNING: _planning}

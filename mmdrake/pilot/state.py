@@ -1,6 +1,6 @@
 """The pilot's data (paper section 6): its stages, its state between checks, what it
 reads at a check, its rules and its plans. All of it is plain and immutable but
-`Plans`, whose navigator is built on first use."""
+`Plans`, whose searches go on a budget at a time (`Plans.work`)."""
 
 from __future__ import annotations
 
@@ -28,6 +28,7 @@ class Stage(enum.IntEnum):
     ROUTE = 5  # the navigator's waypoints for the move-to-waypoint schema
     UNWIND = 6  # the waist turning the long way round
     TIMED = 7  # the base driven along the timed motion planned before the start
+    PLANNING = 8  # the base held while the timed motion's search goes on, a budget a check
 
 
 @dataclasses.dataclass(frozen=True)
@@ -98,23 +99,80 @@ class Rules:
     check_period: float = 0.1  # s
 
 
+PRESTART_PLAN = 5000  # (units of work): the timed motion's search before the start
+PRESTART_NAV = 100000  # (cells): the navigator's cost-to-go relaxed before the start
+PLAN_BUDGET = 30  # (units of work): the timed motion's search at each check
+NAV_BUDGET = 8000  # (cells): the navigator's cost-to-go relaxed at each check
+
+
 class Plans:
-    """The routes the pilot can hand out for a goal: the timed motion planned
-    before the start (or None), and the navigator, built the first time a route
-    is asked for (`navigator`: its factory, or None)."""
+    """The routes the pilot can hand out for a goal: the timed motion (or None),
+    and the navigator (`navigator`: its factory, or None).
+
+    `search` is the timed motion's search when it was not done before the start
+    (an object with `advance(budget)`, `done` and `motion`, as
+    `motion_plan.ReachPlan`). `prepare` makes the navigator and gives both
+    searches their budget before the start; `work` then gives them their budget
+    at each check, once a check (Drake evaluates a check's transition twice).
+    Without `prepare` the navigator is made and finished the first time it is
+    asked for."""
 
     def __init__(self, goal, motion: TimedMotion | None = None,
-                 navigator: Callable[[], Navigator | None] | None = None):
+                 navigator: Callable[[], Navigator | None] | None = None,
+                 search=None):
         self.goal = np.asarray(goal, dtype=float)
-        self.motion = motion
-        self.arc = None if motion is None else motion.arc
+        self.search = search
+        self._set_motion(motion)
         # The timed motion ends within the arm's reach of the goal, less the slack.
         self.reach = horizontal_reach(self.goal[2]) - timed_slack(self.goal[2])
         self._make_navigator = navigator
         self._navigator = None
+        self._worked = -1  # the last check given its budget
 
-    def navigator(self) -> Navigator | None:
+    def _set_motion(self, motion: TimedMotion | None):
+        self.motion = motion
+        self.arc = None if motion is None else motion.arc
+
+    @property
+    def planning(self) -> bool:
+        """Whether the timed motion's search is still going on."""
+        return self.search is not None and not self.search.done
+
+    def _make(self):
         if self._navigator is None and self._make_navigator is not None:
             self._navigator = self._make_navigator()
             self._make_navigator = None
-        return self._navigator
+
+    def prepare(self):
+        """The navigator made; both searches their budgets before the start."""
+        self._make()
+        if hasattr(self._navigator, "advance"):
+            self._navigator.advance(PRESTART_NAV)
+        self._plan(PRESTART_PLAN)
+
+    def _plan(self, budget: int):
+        if self.planning and self.search.advance(budget):
+            self._set_motion(self.search.motion)
+
+    def work(self, check: int, stage: Stage):
+        """Check number `check`'s budgets (nothing the second time): the
+        navigator's until it is done, the timed motion's in stage PLANNING (after
+        it, a search left unfinished is let go)."""
+        if check <= self._worked:
+            return
+        self._worked = check
+        if getattr(self._navigator, "ready", True) is False:
+            self._navigator.advance(NAV_BUDGET)
+        if stage == Stage.PLANNING:
+            self._plan(PLAN_BUDGET)
+        elif check > 0 and self.planning:
+            self.search = None
+
+    def navigator(self) -> Navigator | None:
+        """The navigator once its cost-to-go is done, else None."""
+        if self._navigator is None and self._make_navigator is not None:
+            self._make()
+            if getattr(self._navigator, "ready", True) is False:
+                self._navigator.advance()
+        nav = self._navigator
+        return nav if getattr(nav, "ready", True) else None

@@ -7,7 +7,9 @@ execution in case of failure." The damping is chosen before the run
 (`damping_choice`); `Pilot`, a LeafSystem in the diagram, runs the state machine of
 `stages` at every check and sets the schemas from its stage. Before the start
 (`plan_first`) it plans a timed motion of the base to within the arm's reach of the
-goal (`motion_plan`) and drives the base along it (output `base_command`, which
+goal (`motion_plan`; a search left unfinished by its budget before the start goes
+on at the checks, a budget each, the base held: stage PLANNING) and drives the base
+along it (output `base_command`, which
 CommandedBase puts in place of the base's rates from the pseudo-forces) while the
 schemas move the arm; after a stall it may ask the navigator for a route on the
 obstacle map (`navigator`), whose waypoints go to the move-to-waypoint schema.
@@ -64,11 +66,11 @@ class Pilot(LeafSystem):
     switch. `waypoint` (3): x, y and gain for the move-to-waypoint schema (gain 0
     off a route), gliding after the navigator's waypoint (`stages.aim`).
     `route_heading` (3): x, y of the navigator's waypoint from the base's position
-    and 1, or zeros without one (the navigator is built on the first evaluation: the
-    avoid schema asks for it only when it chooses its circulation's sense).
+    and 1, or zeros without one (nor before its cost-to-go is done; the avoid schema
+    asks for it only when it chooses its circulation's sense).
     `base_command` (3): steering rate, drive speed and 1 while the timed motion is
-    driven, else zeros. `failed` (1): 1 once the pilot has given up. `events`
-    (abstract): the tuple of PilotEvents so far.
+    driven, (0, 0, 1) while it is planned, else zeros. `failed` (1): 1 once the
+    pilot has given up. `events` (abstract): the tuple of PilotEvents so far.
 
     State: the PilotState as a discrete vector, updated at every check; the events
     as abstract state, starting from `initial_events` (decided before the run),
@@ -84,11 +86,13 @@ class Pilot(LeafSystem):
                  waist_margin: float = 0.35, progress: float = 0.01,
                  check_period: float = 0.1, resume_progress: float = 0.25):
         """`config` has the four user fields (a PilotConfig, or any object with
-        them); `motion_plan` is called here when `config.plan_first`, `navigator`
-        the first time a route is asked for; `progress` (m) is the least gain in
-        goal distance that counts, `waist_margin` (rad) how near its limit the
-        waist counts as held there, `resume_progress` (m) the progress that ends
-        the escapes far from the goal."""
+        them); `motion_plan` (a TimedMotion, None, or a search with `advance`,
+        as `motion_plan.ReachPlan`) is called here when `config.plan_first`, and
+        `navigator` too (finished by its `advance` budgets, `state.Plans`);
+        `progress` (m) is the least gain in goal distance that counts,
+        `waist_margin` (rad) how near its limit the waist counts as held there,
+        `resume_progress` (m) the progress that ends the escapes far from the
+        goal."""
         super().__init__()
         self._i_waist = robot.q_index["waist"]
         self._i_bend = [robot.q_index[n] for n in ("shoulder", "elbow", "wrist_tilt")]
@@ -101,8 +105,10 @@ class Pilot(LeafSystem):
             resume=float(resume_progress),
             waist_pinned=self._waist_limit - float(waist_margin),
             check_period=float(check_period))
-        motion = motion_plan() if config.plan_first and motion_plan is not None else None
-        self._plans = Plans(goal, motion, navigator)
+        plan = motion_plan() if config.plan_first and motion_plan is not None else None
+        search = plan if hasattr(plan, "advance") else None
+        self._plans = Plans(goal, None if search else plan, navigator, search=search)
+        self._plans.prepare()
         self._state = self.DeclareDiscreteState(PilotState().to_vector())
         self._events = self.DeclareAbstractState(AbstractValue.Make(tuple(initial_events)))
         self._distance_port = self.DeclareVectorInputPort("goal_distance", 1)
@@ -192,8 +198,11 @@ class Pilot(LeafSystem):
 
     def _calc_base_command(self, context, output):
         """`motion_plan.track_command` at the timed motion's state nearest the base
-        while it is driven, else zeros."""
+        while it is driven, zero rates while it is planned, else zeros."""
         s = self.state(context)
+        if s.stage == Stage.PLANNING:  # the base held
+            output.SetFromVector([0.0, 0.0, 1.0])
+            return
         if s.stage != Stage.TIMED:
             output.SetFromVector([0.0, 0.0, 0.0])
             return
