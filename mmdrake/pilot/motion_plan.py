@@ -46,6 +46,7 @@ TIMED_WEIGHT = 1.15  # (factor): the weighted search's heuristic weight
 MAX_EXPANSIONS = 200000  # (states): the weighted search's effort at most
 
 HEURISTIC_CELLS = 100  # cells of the heuristic's cost-to-go relaxed per unit of work
+MAP_CELLS = 2000  # cells of a window's clearance computed per unit of work
 
 _GRID_DETOUR = 1.0 / math.cos(math.pi / 8)
 _TRACK_STEER_GAIN = 5.0  # 1/s: the wheels onto the timed motion's wheel angle
@@ -303,8 +304,8 @@ class ReachPlan:
     redone with the heuristic weighted by TIMED_WEIGHT (its effort then grows with
     the path, not faster); while a window holds no motion and is smaller than the
     room, its margin doubles. Like MotionSearch, `advance(budget)` (units of work,
-    a window's map one unit) returns whether it is done, and `motion` is then the
-    result (or None)."""
+    MAP_CELLS cells of a window's map one unit) returns whether it is done, and
+    `motion` is then the result (or None)."""
 
     def __init__(self, obstacles, room_size: float, goal, start, waist_limit: float):
         self._obstacles, self._room = obstacles, float(room_size)
@@ -312,7 +313,7 @@ class ReachPlan:
         self._waist, self._slack = waist_limit, timed_slack(goal[2])
         self.margin = WINDOW_MARGIN
         self.expansions, self.windows, self.weighted = 0, 0, False
-        self.done, self.motion, self._search = False, None, None
+        self.done, self.motion, self._search, self._map = False, None, None, None
 
     def _window(self) -> tuple[float, float, float, float]:
         reach = horizontal_reach(self._goal[2]) + self.margin
@@ -331,11 +332,15 @@ class ReachPlan:
         left = math.inf if budget is None else budget
         while not self.done and left > 0:
             if self._search is None:
-                base_map = BaseMap(self._obstacles, 0.0, self._room, top=TIMED_HEIGHT,
-                                   window=self._window())
-                self._search = self._new_search(base_map, 1.0, EXACT_EXPANSIONS)
-                self.windows += 1
+                if self._map is None:
+                    self._map = BaseMap(self._obstacles, 0.0, self._room,
+                                        top=TIMED_HEIGHT, window=self._window(),
+                                        deferred=True)
+                    self.windows += 1
                 left -= 1
+                if self._map.fill(None if budget is None else MAP_CELLS):
+                    self._search = self._new_search(self._map, 1.0, EXACT_EXPANSIONS)
+                    self._map = None
                 continue
             search = self._search
             before = search.work

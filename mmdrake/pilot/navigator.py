@@ -61,10 +61,12 @@ class BaseMap:
     the room's cells that window covers are kept: the same cells, with the same
     values, as on the whole room's grid, so planning on a window costs its area,
     not the room's. `axis` and `axis_y` are the kept cells' centres along x and y;
-    `bounds` (x0, y0, x1, y1) is the edge of the kept cells."""
+    `bounds` (x0, y0, x1, y1) is the edge of the kept cells. `deferred`: the
+    clearance is computed by `fill`, a band of rows at a time."""
 
     def __init__(self, obstacles: Sequence, lo: float, hi: float,
-                 cell: float = 0.05, top: float = BASE_HEIGHT, window=None):
+                 cell: float = 0.05, top: float = BASE_HEIGHT, window=None,
+                 deferred: bool = False):
         self.lo, self.cell = float(lo), float(cell)
         n = int(round((hi - lo) / cell))
         if window is None:
@@ -82,21 +84,51 @@ class BaseMap:
                        self.lo + cell * i1, self.lo + cell * j1)
         self.whole = (i0, j0, i1, j1) == (0, 0, n, n)
         self._last = (i1 - i0 - 1, j1 - j0 - 1)
-        X, Y = np.meshgrid(self.axis, self.axis_y, indexing="ij")
-        self.X, self.Y = X, Y
-        distance = np.full(X.shape, np.inf)
-        for ob in obstacles:
-            fp = footprint(ob.shape, ob.position, top)
-            if fp is None:
-                continue
-            kind, x, y, ext = fp
+        self._footprints = [fp for ob in obstacles
+                            if (fp := footprint(ob.shape, ob.position, top)) is not None]
+        self.clearance = np.empty((i1 - i0, j1 - j0))
+        self._filled = 0  # rows of `clearance` computed
+        self._grids = None
+        if not deferred:
+            self.fill()
+
+    @property
+    def ready(self) -> bool:
+        return self._filled == len(self.axis)
+
+    def fill(self, cells: int | None = None) -> bool:
+        """Computes about `cells` more cells of the clearance, a band of rows (all
+        that are left with None); returns whether it is all computed."""
+        nj = len(self.axis_y)
+        rows = len(self.axis) if cells is None else max(1, cells // nj)
+        r0, r1 = self._filled, min(len(self.axis), self._filled + rows)
+        X, Y = self.axis[r0:r1, None], self.axis_y[None, :]
+        distance = np.full((r1 - r0, nj), np.inf)
+        for kind, x, y, ext in self._footprints:
             if kind == "circle":
                 d = np.hypot(X - x, Y - y) - ext
             else:
                 d = np.hypot(np.maximum(np.abs(X - x) - ext[0], 0.0),
                              np.maximum(np.abs(Y - y) - ext[1], 0.0))
             np.minimum(distance, d, out=distance)
-        self.clearance = distance - BASE_RADIUS
+        self.clearance[r0:r1] = distance - BASE_RADIUS
+        self._filled = r1
+        return self.ready
+
+    @property
+    def X(self) -> np.ndarray:
+        """The cell centres' x (m), one per cell."""
+        return self._meshgrid()[0]
+
+    @property
+    def Y(self) -> np.ndarray:
+        """The cell centres' y (m), one per cell."""
+        return self._meshgrid()[1]
+
+    def _meshgrid(self):
+        if self._grids is None:
+            self._grids = np.meshgrid(self.axis, self.axis_y, indexing="ij")
+        return self._grids
 
     def index(self, x: float, y: float) -> tuple[int, int]:
         """The cell holding (x, y), clamped to the grid."""
@@ -122,7 +154,8 @@ def goal_region(base_map: BaseMap, goal, slack: float = 0.0,
     i0, j0 = base_map.index(goal[0] - reach, goal[1] - reach)
     i1, j1 = base_map.index(goal[0] + reach, goal[1] + reach)
     box = (slice(max(i0 - 1, 0), i1 + 2), slice(max(j0 - 1, 0), j1 + 2))
-    dx, dy = goal[0] - base_map.X[box], goal[1] - base_map.Y[box]
+    dx = goal[0] - base_map.axis[box[0]][:, None]
+    dy = goal[1] - base_map.axis_y[box[1]][None, :]
     to_goal = np.hypot(dx, dy)
     near = (base_map.clearance[box] > 0) & (to_goal <= reach)
     near &= np.abs(np.arctan2(dy, dx)) <= waist_limit
