@@ -154,3 +154,23 @@ def test_a_window_without_a_way_grows_to_the_room():
     plan.advance()
     assert plan.windows >= 2 and plan.motion is not None
     assert plan.motion.states[:, 1].max() > 14.0 + 0.343
+
+
+def test_the_planner_benchmark_reports_each_room(tmp_path, capsys):
+    """`mmdrake bench --only planner`: a row per room, every plan found, the path
+    growing with the room (no time is checked), PLANNER.md and the target."""
+    import json
+
+    from mmdrake.tools.cli import main
+
+    out = tmp_path / "bench"
+    assert main(["bench", "--only", "planner", "--quick", "--out", str(out)]) == 0
+    report = json.loads((out / "report.json").read_text())
+    rows = report["planner"]
+    assert [r["room_m"] for r in rows] == [8.0, 20.0, 40.0, 80.0]
+    assert all(r["found"] == r["scenes"] == 2 for r in rows)
+    lengths = [r["length_median_m"] for r in rows]
+    assert lengths == sorted(lengths) and lengths[-1] > 7.0 * lengths[0]
+    assert "| 80 m | 2/2 |" in (out / "PLANNER.md").read_text()
+    assert any(t["target"].startswith("planner:") for t in report["targets"])
+    assert "target: planner:" in capsys.readouterr().out
