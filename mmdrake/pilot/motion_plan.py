@@ -44,8 +44,10 @@ WINDOW_MARGIN = 2.0  # m: the timed motion's grid beyond the start and the goal'
 EXACT_EXPANSIONS = 1000  # (states): the exact search's effort before the weighted one
 TIMED_WEIGHT = 1.15  # (factor): the weighted search's heuristic weight
 MAX_EXPANSIONS = 200000  # (states): the weighted search's effort at most
+NEAR_CLEARANCE = 0.3  # m: the weighted search counts a step ending nearer than this ...
+NEAR_COST = 0.05  # s: ... this much dearer (its motions keep off the obstacles)
 
-HEURISTIC_CELLS = 100  # cells of the heuristic's cost-to-go relaxed per unit of work
+HEURISTIC_CELLS = 400  # cells of the heuristic's cost-to-go relaxed per unit of work
 MAP_CELLS = 2000  # cells of a window's clearance computed per unit of work
 
 _GRID_DETOUR = 1.0 / math.cos(math.pi / 8)
@@ -112,9 +114,9 @@ class MotionSearch:
                  turn_rate: float = 1.0, step: float = 0.2, substeps: int = 4,
                  cell: float = 0.1, angle_bins: int = 24, turn_cost: float = 0.005,
                  max_expansions: int = 200000, weight: float = 1.0,
-                 navigator: Navigator | None = None):
+                 near_cost: float = 0.0, navigator: Navigator | None = None):
         v, w = DRIVE_SPEED_LIMIT, turn_rate * STEER_RATE_LIMIT
-        self.weight = float(weight)
+        self.weight, self.near_cost = float(weight), float(near_cost)
         self.map, self.margin, self.step, self.substeps = base_map, margin, step, substeps
         self.cell, self.angle_bins, self.turn_cost = cell, angle_bins, turn_cost
         self.max_expansions, self.dt, self.w, self.v = max_expansions, step / substeps, w, v
@@ -163,7 +165,10 @@ class MotionSearch:
         """The start's cell, the heuristic as lists, the queue with the start."""
         base_map = self.map
         clear = base_map.clearance
-        self._code = _Rows(np.where(clear > self.margin, np.where(self.region, 2, 1), 0))
+        # 0 blocked, 1 free, 2 in the goal region, 3 free but nearer than NEAR_CLEARANCE
+        # (dearer with `near_cost`).
+        free = np.where(clear < NEAR_CLEARANCE, 3, 1) if self.near_cost else 1
+        self._code = _Rows(np.where(clear > self.margin, np.where(self.region, 2, free), 0))
         heuristic = self._navigator.cost / _GRID_DETOUR / self.v
         if self.weight != 1.0:
             heuristic = heuristic * self.weight
@@ -204,6 +209,7 @@ class MotionSearch:
         ni, nj = base_map._last
         bx0, by0, bx1, by1 = base_map.bounds
         step, turn_cost, dt, key = self.step, self.turn_cost, self.dt, self._key
+        near_cost = self.near_cost
         taus = [dt * k for k in range(1, self.substeps + 1)]
         while queue and self.expansions < self.max_expansions and budget > 0:
             _, t, n = heapq.heappop(queue)
@@ -239,7 +245,8 @@ class MotionSearch:
                         nodes.append((path[-1], tuple(path), n, (u, r)))
                         return self._finish(_unwind(nodes, len(nodes) - 1, dt))
                 else:
-                    nt = t + step + (turn_cost if r else 0.0)
+                    nt = t + step + (turn_cost if r else 0.0) + (near_cost if here == 3
+                                                                  else 0.0)
                     kk = key(nx, ny, ns)
                     if nt < best.get(kk, math.inf) - 1e-12:
                         best[kk] = nt
@@ -302,10 +309,12 @@ class ReachPlan:
     and the goal's reach, WINDOW_MARGIN wider on every side. On each window the
     search is exact (weight 1) for EXACT_EXPANSIONS states, then, if not done,
     redone with the heuristic weighted by TIMED_WEIGHT (its effort then grows with
-    the path, not faster); while a window holds no motion and is smaller than the
-    room, its margin doubles. Like MotionSearch, `advance(budget)` (units of work,
-    MAP_CELLS cells of a window's map one unit) returns whether it is done, and
-    `motion` is then the result (or None)."""
+    the path, not faster), each step that ends nearer than NEAR_CLEARANCE to an
+    obstacle NEAR_COST dearer (a greedier search hugs the obstacles, where the
+    reactive layer slows the base and the motion stalls). While a window holds no
+    motion and is smaller than the room, its margin doubles. Like MotionSearch,
+    `advance(budget)` (units of work, MAP_CELLS cells of a window's map one unit)
+    returns whether it is done, and `motion` is then the result (or None)."""
 
     def __init__(self, obstacles, room_size: float, goal, start, waist_limit: float):
         self._obstacles, self._room = obstacles, float(room_size)
@@ -326,6 +335,7 @@ class ReachPlan:
         return MotionSearch(base_map, self._goal, self._start, margin=TIMED_MARGIN,
                             slack=self._slack, waist_limit=self._waist,
                             turn_rate=TIMED_TURN_RATE, weight=weight,
+                            near_cost=0.0 if weight == 1.0 else NEAR_COST,
                             max_expansions=expansions, navigator=navigator)
 
     def advance(self, budget: int | None = None) -> bool:

@@ -214,9 +214,14 @@ class CostToGo:
         flat = None if source is None else (source[0] + 1) * self._width + source[1] + 1
         while keys.size and (budget is None or budget > 0) and (
                 flat is None or self._bucket * keys.min() <= cost[flat]):
-            first = keys == keys.min()
+            low = keys.min()
+            first = keys == low
             nodes = self._distinct(self._nodes[first])
             self._nodes, keys = self._nodes[~first], keys[~first]
+            if budget is not None and nodes.size > budget:  # the rest of the bucket later
+                self._nodes = np.concatenate((self._nodes, nodes[budget:]))
+                keys = np.concatenate((keys, np.full(nodes.size - budget, low)))
+                nodes = nodes[:budget]
             to = nodes[None, :] + self._offsets
             reach = (cost[nodes][None, :] + self._lengths * self._step[to]).ravel()
             to = to.ravel()

@@ -99,7 +99,7 @@ class Rules:
     check_period: float = 0.1  # s
 
 
-PRESTART_PLAN = 5000  # (units of work): the timed motion's search before the start
+PRESTART_PLAN = 10000  # (units of work): the timed motion's search before the start
 PRESTART_NAV = 100000  # (cells): the navigator's cost-to-go relaxed before the start
 PLAN_BUDGET = 30  # (units of work): the timed motion's search at each check
 NAV_BUDGET = 8000  # (cells): the navigator's cost-to-go relaxed at each check
