@@ -156,10 +156,7 @@ class MotionSearch:
         return self.done
 
     def _finish(self, motion: TimedMotion | None):
-        """Done: the result kept, the search's state let go (its many small objects
-        would slow Python's garbage collector for the rest of the run)."""
         self.done, self.motion = True, motion
-        self._nodes = self._best = self._queue = self._code = self._heuristic = None
 
     def _begin(self):
         """The start's cell, the heuristic as lists, the queue with the start."""
@@ -323,6 +320,7 @@ class ReachPlan:
         self.margin = WINDOW_MARGIN
         self.expansions, self.windows, self.weighted = 0, 0, False
         self.done, self.motion, self._search, self._map = False, None, None, None
+        self._spent = []
 
     def _window(self) -> tuple[float, float, float, float]:
         reach = horizontal_reach(self._goal[2]) + self.margin
@@ -361,8 +359,11 @@ class ReachPlan:
         return self.done
 
     def _next(self, search: MotionSearch):
-        """After a search: done, the weighted search, or a wider window."""
+        """After a search: done, the weighted search, or a wider window. The spent
+        searches are kept: freeing their many small objects at once would take a
+        check's time (they go with the plan, after the run)."""
         self.expansions += search.expansions
+        self._spent.append(search)
         if search.motion is None and not search.exhausted and search.weight == 1.0:
             self.weighted = True
             self._search = self._new_search(search.map, TIMED_WEIGHT, MAX_EXPANSIONS,

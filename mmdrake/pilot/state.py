@@ -128,6 +128,7 @@ class Plans:
         self._make_navigator = navigator
         self._navigator = None
         self._worked = -1  # the last check given its budget
+        self._spent = None  # a search let go
 
     def _set_motion(self, motion: TimedMotion | None):
         self.motion = motion
@@ -157,7 +158,7 @@ class Plans:
     def work(self, check: int, stage: Stage):
         """Check number `check`'s budgets (nothing the second time): the
         navigator's until it is done, the timed motion's in stage PLANNING (after
-        it, a search left unfinished is let go)."""
+        it, a search left unfinished is stopped)."""
         if check <= self._worked:
             return
         self._worked = check
@@ -165,8 +166,8 @@ class Plans:
             self._navigator.advance(NAV_BUDGET)
         if stage == Stage.PLANNING:
             self._plan(PLAN_BUDGET)
-        elif check > 0 and self.planning:
-            self.search = None
+        elif check > 0 and self.planning:  # kept, not freed: see ReachPlan._next
+            self._spent, self.search = self.search, None
 
     def navigator(self) -> Navigator | None:
         """The navigator once its cost-to-go is done, else None."""
