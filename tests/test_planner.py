@@ -174,3 +174,28 @@ def test_the_planner_benchmark_reports_each_room(tmp_path, capsys):
     assert "| 80 m | 2/2 |" in (out / "PLANNER.md").read_text()
     assert any(t["target"].startswith("planner:") for t in report["targets"])
     assert "target: planner:" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("seed", [0, 2, 4])
+def test_the_weighted_search_keeps_off_the_obstacles_where_it_can(seed):
+    """With NEAR_COST the weighted search's motion spends far fewer states within
+    NEAR_CLEARANCE of an obstacle (a greedy search hugs them, and the reactive
+    layer then slows the base until the motion stalls), for little more time."""
+    from mmdrake.pilot.motion_plan import NEAR_CLEARANCE, NEAR_COST, MotionSearch
+
+    data = scaled_scene(scenes.scene_data(seed, 3, "floor"), 2.5)
+    base_map = BaseMap(scenes._obstacles(data), 0.0, 20.0, top=TIMED_HEIGHT)
+    s = data["start"]
+    start = (s["base_x"], s["base_y"], s["steer"])
+    near, durations = [], []
+    for cost in (0.0, NEAR_COST):
+        search = MotionSearch(base_map, data["goal"], start, weight=1.15, near_cost=cost)
+        search.advance()
+        states = search.motion.states
+        clearance = np.array([base_map.clearance[base_map.index(x, y)]
+                              for x, y, _ in states])
+        assert clearance.min() > 0.05
+        near.append(int((clearance < NEAR_CLEARANCE).sum()))
+        durations.append(search.motion.duration)
+    assert near[1] < 0.5 * near[0]
+    assert durations[1] <= 1.1 * durations[0]
