@@ -347,7 +347,7 @@ def planning(search, route=None):
 def test_a_search_unfinished_before_the_start_holds_the_base_while_it_goes_on():
     search = Search(state_module.PRESTART_PLAN + 1, straight_motion())
     p = planning(search)
-    assert search.budgets == [state_module.PRESTART_PLAN] and p.planning
+    assert search.budgets == [state_module.PRESTART_PLAN] and p.planning_at(0)
     new, events = step(state(), reading(0.0), RULES, p)
     assert new.stage == Stage.PLANNING and new.route_time == 0.0
     assert actions(events) == ["planning"]
@@ -383,8 +383,8 @@ def test_a_search_without_a_motion_or_too_long_hands_the_base_to_the_schemas():
     assert step(s, reading(t - 0.1, d=3.0), RULES, p)[0].stage == Stage.PLANNING
     new, events = step(s, reading(t, d=3.0), RULES, p)
     assert new.stage == Stage.NOMINAL and actions(events) == ["planning stopped"]
-    step(new, reading(t + 0.1, d=3.0), RULES, p)  # let go at the next check
-    assert not p.planning and len(search.budgets) == 3
+    step(new, reading(t + 0.1, d=3.0), RULES, p)  # stopped at the next check
+    assert not p.planning_at(round((t + 0.1) / 0.1)) and len(search.budgets) == 3
 
 
 def test_the_navigator_gets_its_budget_every_check_until_it_is_ready():
@@ -404,12 +404,12 @@ def test_the_navigator_gets_its_budget_every_check_until_it_is_ready():
 
     nav = Deferred(state_module.PRESTART_NAV + state_module.NAV_BUDGET)
     p = planning(None, nav)
-    assert p.navigator() is None  # not ready: no route, no heading
+    assert p.navigator(0) is None  # not ready: no route, no heading
     s = state(best=1.0)
     step(s, reading(0.1), RULES, p)
     step(s, reading(0.1), RULES, p)
     assert nav.budgets == [state_module.PRESTART_NAV, state_module.NAV_BUDGET]
-    assert p.navigator() is nav
+    assert p.navigator(1) is nav and p.navigator(0) is None
     step(s, reading(0.2), RULES, p)
     assert len(nav.budgets) == 2
 
@@ -514,6 +514,16 @@ def test_the_pilot_holds_the_base_while_it_plans_then_drives_the_motion(robot):
     assert commands[2][2] == 1.0 and commands[2][1] > 0.5
     assert actions(pilot.events(context)) == ["planning", "route"]
     assert pilot.planned_motion is search.motion
+    # Simulated again, the same run: what a check sees depends on its number only.
+    again = Simulator(pilot)
+    context = again.get_mutable_context()
+    pilot.GetInputPort("position").FixValue(context, np.zeros(robot.nq))
+    pilot.GetInputPort("goal_distance").FixValue(context, [3.0])
+    repeat = []
+    for t in (0.05, 0.15, 0.25):
+        again.AdvanceTo(t)
+        repeat.append(list(pilot.GetOutputPort("base_command").Eval(context)))
+    assert repeat == commands and actions(pilot.events(context)) == ["planning", "route"]
 
 
 def test_the_events_live_in_the_context(robot):

@@ -117,7 +117,7 @@ def aim(state: PilotState, t: float, period: float) -> tuple[float, float]:
 def step(state: PilotState, reading: Reading, rules: Rules, plans: Plans) -> Transition:
     """The pilot's check: the progress noted, then the stage's transition; the
     time with the escapes on grows by the check period while they are on."""
-    plans.work(round(reading.time / rules.check_period), state.stage)
+    plans.work(_check(reading, rules), state.stage)
     if state.stage == Stage.FAILED:
         return state, ()
     if reading.goal_distance < state.best - rules.progress:
@@ -127,6 +127,11 @@ def step(state: PilotState, reading: Reading, rules: Rules, plans: Plans) -> Tra
     if new.stage in (Stage.ESCAPING, Stage.FOLLOWING):
         new = dataclasses.replace(new, escaped=new.escaped + rules.check_period)
     return new, events
+
+
+def _check(r: Reading, rules: Rules) -> int:
+    """The check's number: 0 at the start."""
+    return round(r.time / rules.check_period)
 
 
 def _to(state: PilotState, t: float, action: str, reason: str, **changes) -> Transition:
@@ -198,7 +203,7 @@ def _start_route(s: PilotState, r: Reading, rules: Rules, plans: Plans
     if s.routes >= MAX_ROUTES:
         return None
     t = r.time
-    if t == 0.0 and plans.planning:
+    if t == 0.0 and plans.planning_at(0):
         return _to(s, t, "planning", f"the timed motion's search goes on after the start, "
                    f"{PLAN_BUDGET} units of work a check, the base held meanwhile (at "
                    f"most {PLAN_PATIENCE:.1f} s)", stage=Stage.PLANNING, route_time=t)
@@ -222,7 +227,7 @@ def _navigator_route(s: PilotState, r: Reading, rules: Rules, plans: Plans
                      ) -> Transition | None:
     """The navigator's route from the base, once its cost-to-go is done."""
     t = r.time
-    nav = plans.navigator()
+    nav = plans.navigator(_check(r, rules))
     if nav is None:
         return None
     bx, by = r.base
@@ -249,7 +254,7 @@ def _route_stalled(s: PilotState, r: Reading, rules: Rules) -> bool:
 def _route(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:
     """The navigator's route: the waypoint moves along; done at the goal's reach."""
     t = r.time
-    nav = plans.navigator()
+    nav = plans.navigator(_check(r, rules))
     bx, by = r.base
     cost = nav.cost_at(bx, by)
     if cost < s.route_best - ROUTE_PROGRESS:
@@ -297,7 +302,7 @@ def _planning(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transiti
     its budget at each check): driven once found, else handed to the schemas,
     also when the search takes longer than PLAN_PATIENCE."""
     t = r.time
-    if plans.planning:
+    if plans.planning_at(_check(r, rules)):
         if not passed(t - s.route_time, PLAN_PATIENCE):
             return s, ()
         return _to(s, t, "planning stopped", f"no timed motion found in "

@@ -114,8 +114,10 @@ class Plans:
     `motion_plan.ReachPlan`). `prepare` makes the navigator and gives both
     searches their budget before the start; `work` then gives them their budget
     at each check, once a check (Drake evaluates a check's transition twice).
-    Without `prepare` the navigator is made and finished the first time it is
-    asked for."""
+    What the checks see is a function of the check's number alone (`planning_at`,
+    `navigator(check)`: the check each search ended at is kept), so a diagram
+    simulated again makes the same run. Without `prepare` the navigator is made
+    and finished the first time it is asked for."""
 
     def __init__(self, goal, motion: TimedMotion | None = None,
                  navigator: Callable[[], Navigator | None] | None = None,
@@ -128,32 +130,41 @@ class Plans:
         self._make_navigator = navigator
         self._navigator = None
         self._worked = -1  # the last check given its budget
-        self._spent = None  # a search let go
+        # The checks (-1: before the start) from which the search is done or stopped,
+        # and the navigator ready.
+        self._search_done = -1 if search is None else math.inf
+        self._search_stopped = math.inf
+        self._navigator_ready = -1
 
     def _set_motion(self, motion: TimedMotion | None):
         self.motion = motion
         self.arc = None if motion is None else motion.arc
 
-    @property
-    def planning(self) -> bool:
-        """Whether the timed motion's search is still going on."""
-        return self.search is not None and not self.search.done
+    def planning_at(self, check: float) -> bool:
+        """Whether the timed motion's search still goes on at check `check`."""
+        return check < min(self._search_done, self._search_stopped)
 
     def _make(self):
         if self._navigator is None and self._make_navigator is not None:
             self._navigator = self._make_navigator()
             self._make_navigator = None
+            if getattr(self._navigator, "ready", True) is False:
+                self._navigator_ready = math.inf
 
     def prepare(self):
         """The navigator made; both searches their budgets before the start."""
         self._make()
-        if hasattr(self._navigator, "advance"):
-            self._navigator.advance(PRESTART_NAV)
-        self._plan(PRESTART_PLAN)
+        self._work(-1, PRESTART_NAV, PRESTART_PLAN)
 
-    def _plan(self, budget: int):
-        if self.planning and self.search.advance(budget):
-            self._set_motion(self.search.motion)
+    def _work(self, check: int, cells: int, units: int | None):
+        nav = self._navigator
+        if self._navigator_ready > check and not nav.ready and nav.advance(cells):
+            self._navigator_ready = check
+        search = self.search
+        if units and self._search_done > check and not search.done and \
+                search.advance(units):
+            self._search_done = check
+            self._set_motion(search.motion)
 
     def work(self, check: int, stage: Stage):
         """Check number `check`'s budgets (nothing the second time): the
@@ -162,18 +173,17 @@ class Plans:
         if check <= self._worked:
             return
         self._worked = check
-        if getattr(self._navigator, "ready", True) is False:
-            self._navigator.advance(NAV_BUDGET)
-        if stage == Stage.PLANNING:
-            self._plan(PLAN_BUDGET)
-        elif check > 0 and self.planning:  # kept, not freed: see ReachPlan._next
-            self._spent, self.search = self.search, None
+        planning = stage == Stage.PLANNING and check < self._search_stopped
+        self._work(check, NAV_BUDGET, PLAN_BUDGET if planning else None)
+        if not planning and check > 0 and self._search_stopped == math.inf \
+                and self._search_done > check:
+            self._search_stopped = check
 
-    def navigator(self) -> Navigator | None:
-        """The navigator once its cost-to-go is done, else None."""
+    def navigator(self, check: float = math.inf) -> Navigator | None:
+        """The navigator if its cost-to-go is done by check `check`, else None."""
         if self._navigator is None and self._make_navigator is not None:
             self._make()
-            if getattr(self._navigator, "ready", True) is False:
+            if self._navigator_ready > -1:
                 self._navigator.advance()
-        nav = self._navigator
-        return nav if getattr(nav, "ready", True) else None
+                self._navigator_ready = -1
+        return self._navigator if self._navigator_ready <= check else None
