@@ -58,9 +58,9 @@ CASES = {
                           "99999999999}}\n", "controller.avoid_past.memory",
                           "unknown field"),
     "room_100_km": (GOOD + "room: {size: [100000, 100000]}\n", "room.size[0]",
-                    "at most 20 m"),
+                    "at most 80 m"),
     # hangs and runaway memory
-    "room_1000_by_5": (GOOD + "room: {size: [1000, 5]}\n", "room.size[0]", "at most 20 m"),
+    "room_1000_by_5": (GOOD + "room: {size: [1000, 5]}\n", "room.size[0]", "at most 80 m"),
     "room_1000_by_5_no_pilot": (GOOD + NO_PILOT + "room: {size: [1000, 5]}\n",
                                 "room.size[0]", "at most 200 m"),
     "billion_laughs": (GOOD + _laughs(), "", "more than 200000 values"),

@@ -14,9 +14,10 @@ MAX_NUMBER = 1.0e6  # the magnitude of any number (m, s, gains, ...)
 MAX_SEED = 2**32 - 1  # the largest seed
 
 MAX_ROOM_SIDE = 200.0  # m; a side of the room
-# The pilot plans on a grid of 0.05 m cells over the room: its cost grows with the
-# cube of the side.
-MAX_PILOT_ROOM_SIDE = 20.0  # m; a side of the room when the pilot is on
+# The pilot's navigator keeps a grid of 0.05 m cells over the room (its memory grows
+# with the room's area; its work is spread over the pilot's checks), and its timed
+# motion searches a window round the start and the goal.
+MAX_PILOT_ROOM_SIDE = 80.0  # m; a side of the room when the pilot is on
 # SceneGraph's collision filter holds a table of every pair of proximity geometries:
 # registering them costs time and memory that grow with the square of their number.
 MAX_OBSTACLES = 1000  # obstacles in a scenario
