@@ -158,7 +158,7 @@ def test_a_window_without_a_way_grows_to_the_room():
 
 def test_the_planner_benchmark_reports_each_room(tmp_path, capsys):
     """`mmdrake bench --only planner`: a row per room, every plan found, the path
-    growing with the room (no time is checked), PLANNER.md and the target."""
+    growing with the room (no time is checked), its REPORT.md section and the target."""
     import json
 
     from mmdrake.tools.cli import main
@@ -171,7 +171,7 @@ def test_the_planner_benchmark_reports_each_room(tmp_path, capsys):
     assert all(r["found"] == r["scenes"] == 2 for r in rows)
     lengths = [r["length_median_m"] for r in rows]
     assert lengths == sorted(lengths) and lengths[-1] > 7.0 * lengths[0]
-    assert "| 80 m | 2/2 |" in (out / "PLANNER.md").read_text()
+    assert "| 80 m | 2/2 |" in (out / "REPORT.md").read_text()
     assert any(t["target"].startswith("planner:") for t in report["targets"])
     assert "target: planner:" in capsys.readouterr().out
 

@@ -9,7 +9,6 @@ import sys
 from pathlib import Path
 
 from mmdrake.tools import scenes
-from mmdrake.tools.bench import planner
 from mmdrake.tools.bench.common import BenchError, Progress
 from mmdrake.tools.bench.report import fmt, write_report
 from mmdrake.tools.bench.run import PARTS, BenchOptions, bench
@@ -97,7 +96,7 @@ def _write_scene(args, variants: dict) -> int:
 
 def _options(args, variants: dict) -> BenchOptions:
     """The run's options: the defaults (or --quick's) with the ones given."""
-    parts = tuple(p for p in args.only if p in PARTS) if args.only else PARTS
+    parts = tuple(args.only) if args.only else PARTS
     common = dict(scenes=args.scenes, seed=args.seed,
                   ks=tuple(args.k) if args.k else None,
                   families=tuple(args.families) if args.families else None,
@@ -128,13 +127,10 @@ def _handle(args) -> int:
                          f"{e.strerror or e}") from None
     progress = Progress()
     report = bench(opts, progress=progress)
-    if not args.only or planner.PART in args.only:
-        planner.add_to(report, quick=args.quick, progress=progress)
     progress.done()
     report["command"] = shlex.join(["mmdrake", *sys.argv[1:]]) \
         if sys.argv[1:2] == ["bench"] else "mmdrake bench"
     written = write_report(report, out)
-    planner.write_markdown(report, out)
     print(_console_summary(report))
     print(f"report: {written['markdown']} and {written['json']}")
     return 0
@@ -173,7 +169,7 @@ with the machine, versions and date, into out/bench/ (--out to change):
                      reach rate, collisions, stuck/timeout/unreachable counts,
                      median time to goal over its lower bound, min clearance
   planner            the pilot's time per plan in rooms of 8, 20, 40, 80 m
-                     (one scene scaled), written to PLANNER.md
+                     (the same scenes scaled)
 
 The suite uses every local core (--workers) or a Dask cluster (--scheduler;
 workers need mmdrake installed, one thread each: `dask worker ADDRESS
@@ -211,7 +207,7 @@ def register_cli(sub) -> None:
     p.add_argument("--quick", action="store_true",
                    help="a small run for CI (4 scenes, few timing samples, one "
                         "repeat); its numbers are indicative only")
-    p.add_argument("--only", nargs="+", choices=(*PARTS, planner.PART),
+    p.add_argument("--only", nargs="+", choices=PARTS,
                    help="run only these parts (default: all)")
     p.add_argument("--scenes", type=_positive, metavar="N",
                    help="scenes per K and family (default 100; --quick 4)")

@@ -132,23 +132,3 @@ def section(rows: list[dict]) -> list[str]:
 
 def _m(v) -> str:
     return "-" if v is None else f"{v:.1f} m"
-
-
-def add_to(report: dict, quick: bool = False, progress=None):
-    """The planner's rows and target in a bench report (fewer scenes with `quick`)."""
-    rows = plan_cost(n_scenes=2 if quick else PLAN_SCENES, repeats=1 if quick else REPEATS,
-                     progress=progress)
-    report["planner"] = rows
-    report.setdefault("targets", []).extend(targets(rows))
-
-
-def write_markdown(report: dict, out) -> None:
-    """PLANNER.md beside REPORT.md (atomically), when the report has the planner."""
-    from pathlib import Path
-
-    from mmdrake.outputs.files import write_text
-
-    if report.get("planner"):
-        write_text(Path(out) / "PLANNER.md",
-                   "\n".join([f"# mmdrake bench: planner ({report.get('command', '')})",
-                              "", *section(report["planner"]), ""]))

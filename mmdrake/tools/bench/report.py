@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from mmdrake.outputs.files import write_json, write_text
+from mmdrake.tools.bench import planner
 from mmdrake.tools.bench.plots import plot_failures, plot_step_cost
 from mmdrake.tools.bench.suite import BREAKDOWN
 
@@ -128,6 +129,7 @@ def targets(report: dict) -> list[dict]:
     for variant in dict.fromkeys(r["variant"] for r in rows):
         mine = [r for r in rows if r["variant"] == variant]
         out += _variant_targets(mine, f" [{variant}]" if len(rows) != len(mine) else "")
+    out += planner.targets(report.get("planner", []))
     return out
 
 
@@ -365,6 +367,8 @@ def markdown(report: dict, plots: dict | None = None) -> str:
         lines += _speed_section(report["sim_speed"])
     if report.get("suite"):
         lines += _suite_section(report["suite"], plots)
+    if report.get("planner"):
+        lines += planner.section(report["planner"]) + [""]
     return "\n".join(lines) + "\n"
 
 

@@ -7,6 +7,7 @@ import dataclasses
 import os
 import time
 
+from mmdrake.tools.bench import planner
 from mmdrake.tools.bench.common import load_average, machine_info
 from mmdrake.tools.bench.report import targets
 from mmdrake.tools.bench.speed import sim_speed
@@ -14,7 +15,7 @@ from mmdrake.tools.bench.step_cost import OBSTACLE_COUNTS, step_cost
 from mmdrake.tools.bench.suite import DEFAULT_FAMILIES, DEFAULT_KS, run_suite
 from mmdrake.tools.bench.summary import envelope, summarize
 
-PARTS = ("step", "speed", "suite")
+PARTS = ("step", "speed", "suite", planner.PART)
 
 
 @dataclasses.dataclass
@@ -72,6 +73,10 @@ def bench(opts: BenchOptions, progress=None) -> dict:
         report["sim_speed"] = sim_speed(repeats=opts.repeats, progress=progress)
     if "suite" in opts.parts:
         report["suite"] = _suite(opts, progress)
+    if planner.PART in opts.parts:
+        report["planner"] = planner.plan_cost(
+            n_scenes=2 if opts.quick else planner.PLAN_SCENES,
+            repeats=1 if opts.quick else planner.REPEATS, progress=progress)
     report["wall_s"] = time.perf_counter() - t0
     end_load = load_average()
     if end_load is not None:
