@@ -16,7 +16,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from mmdrake.core.pseudo_wrench import PseudoWrenches
-from mmdrake.core.robot import RATES, RobotKinematics, RobotModel
+from mmdrake.core.robot import RATES, RobotModel
 
 
 class MoveRobot(LeafSystem):
@@ -52,7 +52,7 @@ class MoveRobot(LeafSystem):
         super().__init__()
         self._robot = robot
         self._plant = robot.plant
-        self._kin = RobotKinematics(robot)
+        self._kin = robot.kinematics
         self._frames = robot.body_frames
         self._world = robot.plant.world_frame()
         self._v_base = [robot.v_index[n] for n in ("base_x", "base_y", "steer")]

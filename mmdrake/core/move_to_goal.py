@@ -9,7 +9,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from mmdrake.core.pseudo_wrench import PseudoWrenches
-from mmdrake.core.robot import RobotKinematics, RobotModel, wrap_angle
+from mmdrake.core.robot import RobotModel, wrap_angle
 
 
 class MoveToGoal(LeafSystem):
@@ -38,7 +38,7 @@ class MoveToGoal(LeafSystem):
                  steer_gain: float = 1.0, tolerance: float = 0.02):
         super().__init__()
         self._robot = robot
-        self._kin = RobotKinematics(robot)
+        self._kin = robot.kinematics
         self._goal = np.asarray(goal, dtype=float).reshape(3)
         self._gain = float(gain)
         self._steer_gain = float(steer_gain)

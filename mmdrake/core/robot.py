@@ -150,6 +150,14 @@ class RobotModel:
         # Body index -> its frame, for the Jacobians of points fixed in a body.
         self.body_frames = {int(i): plant.get_body(i).body_frame()
                             for i in plant.GetBodyIndices(instance)}
+        self._kinematics = None
+
+    @property
+    def kinematics(self) -> RobotKinematics:
+        """The plant context the controller's systems share for kinematics."""
+        if self._kinematics is None:
+            self._kinematics = RobotKinematics(self)
+        return self._kinematics
 
     def default_positions(self) -> np.ndarray:
         """All zero: the base at the origin, wheels along +x, arm straight up."""
@@ -184,7 +192,11 @@ def wrap_angle(a: float) -> float:
 
 
 class RobotKinematics:
-    """A private plant context that is re-posed only when the positions change."""
+    """A plant context outside the diagram, re-posed only when the positions change.
+
+    `RobotModel.kinematics` is the one every system of a diagram shares: they all
+    read the same positions, so one control step poses it once.
+    """
 
     def __init__(self, robot: RobotModel):
         self.plant = robot.plant
@@ -192,9 +204,10 @@ class RobotKinematics:
         self._q = None
 
     def set(self, q: np.ndarray):
-        if self._q is None or not np.array_equal(q, self._q):
-            self._q = np.array(q, copy=True)
-            self.plant.SetPositions(self.context, self._q)
+        values = q.tolist()
+        if values != self._q:
+            self._q = values
+            self.plant.SetPositions(self.context, np.array(q, dtype=float))
 
 
 def make_robot_plant() -> tuple[MultibodyPlant, RobotModel]:

@@ -7,7 +7,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from mmdrake.core.pseudo_wrench import PseudoWrenches
-from mmdrake.core.robot import ARM_JOINTS, RobotKinematics, RobotModel
+from mmdrake.core.robot import ARM_JOINTS, RobotModel
 
 MARGIN = 0.35  # rad; the push acts within this distance of a limit
 
@@ -37,7 +37,7 @@ class AvoidJointLimits(LeafSystem):
             raise ValueError(f"margin must be positive, got {margin}")
         plant = robot.plant
         self._gain, self._margin = float(gain), float(margin)
-        self._kin = RobotKinematics(robot)
+        self._kin = robot.kinematics
         self._joints = []
         for name in ARM_JOINTS:
             joint = plant.GetJointByName(name, robot.instance)

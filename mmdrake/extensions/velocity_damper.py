@@ -15,7 +15,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from mmdrake.core.avoid_static_obstacle import Proximity
-from mmdrake.core.robot import RATES, RobotKinematics, RobotModel
+from mmdrake.core.robot import RATES, RobotModel
 
 OBSTACLE_MARGIN = 0.01  # m; the clearance the damper keeps from obstacles
 SELF_MARGIN = 0.003  # m; the clearance it keeps between the robot's own parts
@@ -52,7 +52,7 @@ class VelocityDamper(LeafSystem):
         self._geometries = dict(robot_geometries)
         self._robot = robot
         self._plant = robot.plant
-        self._kin = RobotKinematics(robot)
+        self._kin = robot.kinematics
         self._frames = robot.body_frames
         self._world = robot.plant.world_frame()
         self._v_x = robot.v_index["base_x"]
