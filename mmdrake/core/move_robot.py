@@ -85,54 +85,75 @@ class MoveRobot(LeafSystem):
         return len(self._wrench_ports)
 
     def generalized_pseudo_forces(self, q, wrenches: PseudoWrenches) -> np.ndarray:
-        """tau = sum_k J_k^T f_k over the bundle (eq. 3), one entry per velocity.
+        """tau = sum_k J_k^T f_k over the bundle (eq. 3), one entry per velocity."""
+        return self._generalized(q, (wrenches,))
+
+    def _generalized(self, q, bundles) -> np.ndarray:
+        """tau = sum_k J_k^T f_k over every wrench of `bundles`, in their order.
 
         Wrenches on one body share one Jacobian call: its points' translational
         Jacobians stacked (3k x nv) and, when a torque acts, its angular Jacobian.
         """
         self._kin.set(q)
         tau = np.zeros(self._robot.nv)
-        if len(wrenches) == 0:
+        groups: dict[int, tuple[list, list, list]] = {}
+        for w in bundles:
+            p_BP, force, torque = w.p_BP, w.force, w.torque
+            for k, b in enumerate(w.body.tolist()):
+                g = groups.get(b)
+                if g is None:
+                    g = groups[b] = ([], [], [])
+                g[0].append(p_BP[k])
+                g[1].append(force[k])
+                g[2].append(torque[k])
+        if not groups:
             return tau
-        groups: dict[int, list[int]] = {}
-        for k, b in enumerate(wrenches.body.tolist()):
-            groups.setdefault(b, []).append(k)
         kV = JacobianWrtVariable.kV
-        context = self._kin.context
-        for b, rows in groups.items():
+        context, plant, world = self._kin.context, self._plant, self._world
+        for b, (points, forces, torques) in groups.items():
             frame = self._frames[b]
-            Jv = self._plant.CalcJacobianTranslationalVelocity(
-                context, kV, frame, wrenches.p_BP[rows].T, self._world, self._world)
-            tau += wrenches.force[rows].reshape(-1) @ Jv
-            torque = wrenches.torque[rows].sum(axis=0)
+            if len(points) == 1:
+                Jv = plant.CalcJacobianTranslationalVelocity(
+                    context, kV, frame, points[0], world, world)
+                tau += forces[0] @ Jv
+                torque = torques[0]
+            else:
+                Jv = plant.CalcJacobianTranslationalVelocity(
+                    context, kV, frame, np.array(points).T, world, world)
+                tau += np.concatenate(forces) @ Jv
+                torque = np.array(torques).sum(axis=0)
             if torque.any():
-                Jw = self._plant.CalcJacobianAngularVelocity(
-                    context, kV, frame, self._world, self._world)
+                Jw = plant.CalcJacobianAngularVelocity(context, kV, frame, world, world)
                 tau += torque @ Jw
         return tau
 
     def rate_pseudo_torques(self, q, wrenches: PseudoWrenches) -> np.ndarray:
         """Pseudo-torques on the 7 commanded rates: steer, drive, five arm joints."""
-        return self._fold(q, wrenches)[0]
+        return self._fold(q, (wrenches,), wrenches.steer)[0]
 
-    def _fold(self, q, wrenches: PseudoWrenches):
-        """(pseudo-torques on the 7 rates, J^T f on the base's x, y, steer)."""
-        tau = self.generalized_pseudo_forces(q, wrenches)
-        base = tau[self._v_base]
-        s = q[self._q_steer]
-        drive = base[0] * math.cos(s) + base[1] * math.sin(s)
-        steer = base[2] + wrenches.steer
-        return np.concatenate(([steer, drive], tau[self._v_arm])), base
-
-    def _summed(self, context) -> PseudoWrenches:
-        return PseudoWrenches.concatenate([p.Eval(context) for p in self._wrench_ports])
+    def _fold(self, q, bundles, steer: float):
+        """(pseudo-torques on the 7 rates, J^T f on the base's x, y, steer), the
+        bundles' steering pseudo-torques summing to `steer`."""
+        tau = self._generalized(q, bundles)
+        bx, by, bs = tau[self._v_base].tolist()
+        s = float(q[self._q_steer])
+        torques = np.empty(len(RATES))
+        torques[0] = bs + steer
+        torques[1] = bx * math.cos(s) + by * math.sin(s)
+        torques[2:] = tau[self._v_arm]
+        return torques, np.array((bx, by, bs))
 
     def _calc_torques(self, context, value):
-        wrenches = self._summed(context)
-        if wrenches.halt:
-            value.set_value((np.zeros(len(RATES)), np.zeros(3)))
-            return
-        value.set_value(self._fold(self._position_port.Eval(context), wrenches))
+        live, steer = [], 0
+        for port in self._wrench_ports:
+            w = port.Eval(context)
+            if w.halt:
+                value.set_value((np.zeros(len(RATES)), np.zeros(3)))
+                return
+            if w.steer or w.body.size:
+                live.append(w)
+                steer += w.steer
+        value.set_value(self._fold(self._position_port.Eval(context), live, steer))
 
     def _calc_rates(self, context, output):
         tau = self._torques.Eval(context)[0]
