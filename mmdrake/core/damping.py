@@ -7,6 +7,8 @@ the end effector to the goal, held constant beyond its first and last breakpoint
 
 from __future__ import annotations
 
+import bisect
+
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
@@ -33,13 +35,32 @@ class PiecewiseLinear:
             raise ValueError("distances must be finite and not negative")
         if np.any(np.diff(self.distances) <= 0):
             raise ValueError("distances must increase strictly")
+        self._xs, self._ys = self.distances.tolist(), self.values.tolist()
+        self._slopes = [(self._ys[k + 1] - self._ys[k]) / (self._xs[k + 1] - self._xs[k])
+                        for k in range(len(self._xs) - 1)]
+
+    def key(self) -> tuple:
+        """Equal for equal functions."""
+        return (tuple(self._xs), tuple(self._ys))
 
     @property
     def is_constant(self) -> bool:
         return bool(np.all(self.values == self.values[0]))
 
     def __call__(self, distance: float) -> float:
-        return float(np.interp(distance, self.distances, self.values))
+        """c(distance), as numpy.interp computes it, in Python floats."""
+        xs, ys = self._xs, self._ys
+        d = float(distance)
+        if d < xs[0]:
+            return ys[0]
+        if d > xs[-1]:
+            return ys[-1]
+        if d != d:
+            return ys[0] if len(xs) == 1 else d
+        k = bisect.bisect_right(xs, d) - 1
+        if k == len(xs) - 1 or xs[k] == d:
+            return ys[k]
+        return self._slopes[k] * (d - xs[k]) + ys[k]
 
 
 def paper_damping() -> dict[str, PiecewiseLinear]:
@@ -79,8 +100,18 @@ class ArtificialDamping(LeafSystem):
         self._functions = [functions[n] for n in RATES]
         self._constant = all(f.is_constant for f in self._functions)
         self._constant_values = np.array([f.values[0] for f in self._functions])
-        self.DeclareVectorInputPort("goal_distance", 1)
-        self.DeclareVectorOutputPort("damping", BasicVector(len(RATES)), self._calc)
+        # Rates sharing a function (figure 2: the base's two, the arm's five) share
+        # its evaluation.
+        distinct: dict[tuple, int] = {}
+        self._index = [distinct.setdefault(f.key(), len(distinct))
+                       for f in self._functions]
+        self._distinct = [None] * len(distinct)
+        for f, i in zip(self._functions, self._index, strict=True):
+            self._distinct[i] = f
+        self._distance_port = self.DeclareVectorInputPort("goal_distance", 1)
+        self.DeclareVectorOutputPort(
+            "damping", BasicVector(len(RATES)), self._calc,
+            {self.nothing_ticket() if self._constant else self._distance_port.ticket()})
 
     def functions(self) -> dict[str, PiecewiseLinear]:
         return dict(zip(RATES, self._functions, strict=True))
@@ -89,5 +120,6 @@ class ArtificialDamping(LeafSystem):
         if self._constant:
             output.SetFromVector(self._constant_values)
             return
-        d = self.get_input_port(0).Eval(context)[0]
-        output.SetFromVector([f(d) for f in self._functions])
+        d = self._distance_port.Eval(context)[0]
+        values = [f(d) for f in self._distinct]
+        output.SetFromVector([values[i] for i in self._index])

@@ -8,7 +8,8 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from mmdrake.core.pseudo_wrench import PseudoWrenches
+from mmdrake.core.optional_input import OptionalInput
+from mmdrake.core.pseudo_wrench import HALT, PseudoWrenches, bodies, rows
 from mmdrake.core.robot import RobotModel, wrap_angle
 
 
@@ -43,18 +44,24 @@ class MoveToGoal(LeafSystem):
         self._gain = float(gain)
         self._steer_gain = float(steer_gain)
         self._tolerance = float(tolerance)
+        self._goal_xy = self._goal[:2].tolist()
         self._i_x = robot.q_index["base_x"]
         self._i_y = robot.q_index["base_y"]
         self._i_steer = robot.q_index["steer"]
-        self._body = np.array([robot.tip_body])
-        self._p_BP = robot.p_BTip.reshape(1, 3)
+        self._body = bodies(robot.tip_body)
+        self._p_BP = rows(robot.p_BTip)
+        self._torque = rows(0.0, 0.0, 0.0)
+        self._source = ("goal",)
         self._position_port = self.DeclareVectorInputPort("position", robot.nq)
-        self._scale_port = self.DeclareVectorInputPort("gain_scale", 1)
+        self._scale = OptionalInput(self.DeclareVectorInputPort("gain_scale", 1))
+        position = {self._position_port.ticket()}
         self.DeclareAbstractOutputPort(
-            "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc_wrenches)
-        self.DeclareVectorOutputPort("goal_distance", BasicVector(1), self._calc_distance)
+            "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc_wrenches,
+            {self._position_port.ticket(), self._scale.port.ticket()})
+        self.DeclareVectorOutputPort("goal_distance", BasicVector(1), self._calc_distance,
+                                     position)
         self._tip_port = self.DeclareVectorOutputPort("tip_position", BasicVector(3),
-                                                      self._calc_tip)
+                                                      self._calc_tip, position)
 
     @property
     def goal(self) -> np.ndarray:
@@ -67,23 +74,22 @@ class MoveToGoal(LeafSystem):
 
     def _calc_distance(self, context, output):
         tip = self._tip_port.Eval(context)
-        output.SetAtIndex(0, float(np.linalg.norm(self._goal - tip)))
+        error = self._goal - tip
+        output.SetAtIndex(0, math.sqrt(error.dot(error)))
 
     def _calc_wrenches(self, context, output):
-        q = self._position_port.Eval(context)
         error = self._goal - self._tip_port.Eval(context)
-        distance = float(np.linalg.norm(error))
+        distance = math.sqrt(error.dot(error))
         if distance <= self._tolerance:
-            output.set_value(PseudoWrenches(halt=True))
+            output.set_value(HALT)
             return
-        scale = (self._scale_port.Eval(context)[0] if self._scale_port.HasValue(context)
-                 else 1.0)
-        force = (self._gain * scale / distance) * error
-        dx = self._goal[0] - q[self._i_x]
-        dy = self._goal[1] - q[self._i_y]
+        force = (self._gain * self._scale.value(context) / distance) * error
+        q = self._position_port.Eval(context).tolist()
+        dx = self._goal_xy[0] - q[self._i_x]
+        dy = self._goal_xy[1] - q[self._i_y]
         steer = 0.0
         if dx * dx + dy * dy > 1e-12:
             steer = self._steer_gain * wrap_angle(math.atan2(dy, dx) - q[self._i_steer])
-        output.set_value(PseudoWrenches(
-            body=self._body, p_BP=self._p_BP, force=[force], torque=np.zeros((1, 3)),
-            source=["goal"], steer=steer, steer_by_source={"goal": steer}))
+        output.set_value(PseudoWrenches.of(
+            self._body, self._p_BP, force.reshape(1, 3), self._torque, self._source,
+            steer, {"goal": steer}))

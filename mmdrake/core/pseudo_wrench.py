@@ -78,6 +78,20 @@ class PseudoWrenches:
         self.steer_by_source = dict(steer_by_source or {})
         self.halt = bool(halt)
 
+    @classmethod
+    def of(cls, body: np.ndarray, p_BP: np.ndarray, force: np.ndarray,
+           torque: np.ndarray, source, steer: float = 0.0,
+           steer_by_source=None, halt: bool = False) -> PseudoWrenches:
+        """A bundle from arrays already in form: body (n,) int64, p_BP, force and
+        torque (n, 3) float, n sources; nothing is copied or checked (a schema's
+        step: use the constructor elsewhere)."""
+        w = cls.__new__(cls)
+        w.body, w.p_BP, w.force, w.torque, w.source = body, p_BP, force, torque, source
+        w.steer = steer
+        w.steer_by_source = _NO_STEER if steer_by_source is None else steer_by_source
+        w.halt = halt
+        return w
+
     def __len__(self) -> int:
         return self.body.size
 
@@ -113,7 +127,21 @@ class PseudoWrenches:
         )
 
 
+_NO_STEER = MappingProxyType({})
 NO_WRENCHES = PseudoWrenches()
-NO_WRENCHES.steer_by_source = MappingProxyType({})
+NO_WRENCHES.steer_by_source = _NO_STEER
 """The empty bundle, shared: what a schema with nothing to say outputs (treat it, like
 every bundle a port holds, as read-only)."""
+HALT = PseudoWrenches(halt=True)
+HALT.steer_by_source = _NO_STEER
+"""The empty bundle that halts the robot (4, step 1), shared."""
+
+
+def rows(*values) -> np.ndarray:
+    """A read-only (n, 3) array of the given rows: a schema's constant part."""
+    return _read_only(np.array(values, dtype=float).reshape(-1, 3))
+
+
+def bodies(*indices) -> np.ndarray:
+    """A read-only (n,) int64 array of body indices."""
+    return _read_only(np.array(indices, dtype=np.int64))

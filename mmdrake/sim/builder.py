@@ -111,6 +111,7 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
         world.robot, world.robot_geometries, world.obstacle_names, s.control_period,
         s.stop, influence=s.controller.avoid_obstacles.influence,
         pilot=sc.pilot_on(s)))
+    w.settle_optional_inputs()
     visualizer = None
     if meshcat is not None:
         visualizer = MeshcatVisualizer.AddToBuilder(

@@ -19,6 +19,7 @@ from mmdrake.core.integrator import SynchroDriveIntegrator
 from mmdrake.core.move_robot import MoveRobot, SpeedLimits
 from mmdrake.core.move_to_goal import MoveToGoal
 from mmdrake.core.noise import Noise
+from mmdrake.core.optional_input import optional_inputs
 from mmdrake.core.robot import RATES
 from mmdrake.extensions.avoid_self import AvoidSelf
 from mmdrake.extensions.circulation import Circulation
@@ -261,3 +262,10 @@ class Wiring:
             inputs.update(pilot_failed=self.out("pilot", "failed"),
                           base_command=self.out("pilot", "base_command"))
         self.add(monitor, "run_monitor", **inputs)
+
+    def settle_optional_inputs(self):
+        """Tells every system's optional inputs whether they are connected, so that a
+        control step need not ask (mmdrake.core.optional_input)."""
+        for system in self.systems.values():
+            for optional in optional_inputs(system):
+                optional.connected = self.builder.IsConnectedOrExported(optional.port)
