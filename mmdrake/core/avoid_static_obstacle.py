@@ -22,6 +22,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from mmdrake.core.optional_input import OptionalInput
 from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches
 from mmdrake.core.robot import RobotModel, wrap_angle
 
@@ -83,7 +84,7 @@ class Proximity:
 
     __slots__ = ("distance", "robot_id", "part", "obstacle_id", "obstacle", "p_GC",
                  "n_away", "self_distance", "self_ids", "self_parts", "self_points",
-                 "self_normal")
+                 "self_normal", "_repulsion")
 
     def __init__(self):
         self.distance: list[float] = []
@@ -98,6 +99,20 @@ class Proximity:
         self.self_parts: list[tuple[str, str]] = []
         self.self_points: list[tuple[np.ndarray, np.ndarray]] = []
         self.self_normal: list[np.ndarray] = []
+        self._repulsion = None
+
+    def horizontal_repulsion(self, profile: RepulsionProfile) -> np.ndarray:
+        """The horizontal sum of `profile`'s forces over the obstacle pairs (read-only,
+        computed once per Proximity and profile)."""
+        cached = self._repulsion
+        if cached is not None and cached[0] is profile:
+            return cached[1]
+        R = np.zeros(2)
+        for k, distance in enumerate(self.distance):
+            R += profile(distance) * self.n_away[k][:2]
+        R.flags.writeable = False
+        self._repulsion = (profile, R)
+        return R
 
     def __len__(self) -> int:
         return len(self.distance)
@@ -116,8 +131,9 @@ ZERO.flags.writeable = False
 
 def cross(a, b) -> np.ndarray:
     """a x b for 3-vectors, without numpy.cross's per-call overhead."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
+    a0, a1, a2 = a.tolist() if isinstance(a, np.ndarray) else a
+    b0, b1, b2 = b.tolist() if isinstance(b, np.ndarray) else b
+    return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
 
 
 def limb_wrench(query, info, gid, p_GC, f, out):
@@ -169,20 +185,30 @@ class AvoidStaticObstacles(LeafSystem):
         self._profile = profile
         self._steer_gain = float(steer_gain)
         self._i_steer = robot.q_index["steer"]
-        self._infos = dict(robot_geometries)
-        self._parts = {gid: info.name for gid, info in robot_geometries.items()}
-        self._obstacles = dict(obstacle_names)
-        self._sources = {gid: f"obstacle:{name}" for gid, name in obstacle_names.items()}
+        # Keyed by the geometries' integer ids: a dict look-up of a GeometryId
+        # object costs a call into C++ for its hash.
+        self._infos = {gid.get_value(): info for gid, info in robot_geometries.items()}
+        self._part_keys = {gid.get_value(): info.name
+                           for gid, info in robot_geometries.items()}
+        self._obstacle_keys = {gid.get_value(): name
+                               for gid, name in obstacle_names.items()}
+        self._source_keys = {gid.get_value(): f"obstacle:{name}"
+                             for gid, name in obstacle_names.items()}
         self._base_body = robot.base_body
         self._query_port = self.DeclareAbstractInputPort(
             "query", AbstractValue.Make(QueryObject()))
         self._position_port = self.DeclareVectorInputPort("position", robot.nq)
-        self._repulsion_port = self.DeclareVectorInputPort("repulsion_scale", 1)
+        self._repulsion = OptionalInput(self.DeclareVectorInputPort("repulsion_scale", 1))
         self._proximity_port = self.DeclareAbstractOutputPort(
-            "proximity", lambda: AbstractValue.Make(Proximity()), self._calc_proximity)
+            "proximity", lambda: AbstractValue.Make(Proximity()), self._calc_proximity,
+            {self._query_port.ticket()})
+        proximity = self._proximity_port.cache_entry().ticket()
         self.DeclareAbstractOutputPort(
-            "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc_wrenches)
-        self.DeclareVectorOutputPort("clearance", BasicVector(1), self._calc_clearance)
+            "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc_wrenches,
+            {proximity, self._query_port.ticket(), self._position_port.ticket(),
+             self._repulsion.port.ticket()})
+        self.DeclareVectorOutputPort("clearance", BasicVector(1), self._calc_clearance,
+                                     {proximity})
 
     @property
     def influence(self) -> float:
@@ -195,32 +221,41 @@ class AvoidStaticObstacles(LeafSystem):
     def _calc_proximity(self, context, output):
         query = self._query_port.Eval(context)
         prox = Proximity()
-        obstacles, parts = self._obstacles, self._parts
+        obstacles, parts = self._obstacle_keys, self._part_keys
         influence = self._profile.influence
         for pair in query.ComputeSignedDistancePairwiseClosestPoints(influence):
             a, b = pair.id_A, pair.id_B
-            if a in obstacles and b in parts:
-                robot_id, obstacle_id, p_GC, n = b, a, pair.p_BCb, -pair.nhat_BA_W
-            elif b in obstacles and a in parts:
-                robot_id, obstacle_id, p_GC, n = a, b, pair.p_ACa, pair.nhat_BA_W
-            elif a in parts and b in parts:
-                if pair.distance >= SELF_RANGE:
+            part_a, part_b = parts.get(a.get_value()), parts.get(b.get_value())
+            if part_a is None:
+                obstacle = obstacles.get(a.get_value())
+                if part_b is None or obstacle is None:
                     continue
-                prox.self_distance.append(pair.distance)
+                robot_id, obstacle_id, part = b, a, part_b
+                p_GC, n = pair.p_BCb, -pair.nhat_BA_W
+            elif part_b is None:
+                obstacle = obstacles.get(b.get_value())
+                if obstacle is None:
+                    continue
+                robot_id, obstacle_id, part = a, b, part_a
+                p_GC, n = pair.p_ACa, pair.nhat_BA_W
+            else:
+                distance = pair.distance
+                if distance >= SELF_RANGE:
+                    continue
+                prox.self_distance.append(distance)
                 prox.self_ids.append((a, b))
-                prox.self_parts.append((parts[a], parts[b]))
+                prox.self_parts.append((part_a, part_b))
                 prox.self_points.append((pair.p_ACa, pair.p_BCb))
                 prox.self_normal.append(pair.nhat_BA_W)
                 continue
-            else:
+            distance = pair.distance
+            if distance >= influence:
                 continue
-            if pair.distance >= influence:
-                continue
-            prox.distance.append(pair.distance)
+            prox.distance.append(distance)
             prox.robot_id.append(robot_id)
-            prox.part.append(parts[robot_id])
+            prox.part.append(part)
             prox.obstacle_id.append(obstacle_id)
-            prox.obstacle.append(obstacles[obstacle_id])
+            prox.obstacle.append(obstacle)
             prox.p_GC.append(p_GC)
             prox.n_away.append(n)
         output.set_value(prox)
@@ -229,29 +264,26 @@ class AvoidStaticObstacles(LeafSystem):
         prox = self._proximity_port.Eval(context)
         output.SetAtIndex(0, min(prox.distance, default=self._profile.influence))
 
-
     def _calc_wrenches(self, context, output):
         prox = self._proximity_port.Eval(context)
-        if not len(prox):
+        if not prox.distance:
             output.set_value(NO_WRENCHES)
             return
-        query = self._query_port.Eval(context)
-        steer_angle = self._position_port.Eval(context)[self._i_steer]
+        scale = self._repulsion.value(context)
+        query = steer_angle = None
         body, p_BP, force, torque, source = [], [], [], [], []
         rows = (body, p_BP, force, torque)
         steer_by_source: dict[str, float] = {}
-        scale = 1.0
-        if self._repulsion_port.HasValue(context):
-            scale = self._repulsion_port.Eval(context)[0]
+        profile, infos, sources = self._profile, self._infos, self._source_keys
         for k, distance in enumerate(prox.distance):
             gid = prox.robot_id[k]
-            info = self._infos[gid]
-            magnitude = self._profile(distance) * scale
+            info = infos[gid.get_value()]
+            magnitude = profile(distance) * scale
             if magnitude == 0.0:
                 continue
             n_away = prox.n_away[k]
             f = magnitude * n_away
-            key = self._sources[prox.obstacle_id[k]]
+            key = sources[prox.obstacle_id[k].get_value()]
             source.append(key)
             if info.kind == "joint":
                 body.append(info.body)
@@ -259,12 +291,22 @@ class AvoidStaticObstacles(LeafSystem):
                 force.append(f)
                 torque.append(ZERO)
             else:
+                if query is None:
+                    query = self._query_port.Eval(context)
                 limb_wrench(query, info, gid, prox.p_GC[k], f, rows)
-            if info.body == self._base_body and (n_away[0] or n_away[1]):
-                away = math.atan2(n_away[1], n_away[0])
-                s = (self._steer_gain * magnitude / self._profile.gain
+            nx, ny = n_away[0], n_away[1]
+            if info.body == self._base_body and (nx or ny):
+                if steer_angle is None:
+                    steer_angle = self._position_port.Eval(context)[self._i_steer]
+                away = math.atan2(ny, nx)
+                s = (self._steer_gain * magnitude / profile.gain
                      * wrap_angle(away - steer_angle))
                 steer_by_source[key] = steer_by_source.get(key, 0.0) + s
-        output.set_value(PseudoWrenches(
-            body=body, p_BP=p_BP, force=force, torque=torque, source=source,
-            steer=sum(steer_by_source.values()), steer_by_source=steer_by_source))
+        if not body:
+            output.set_value(PseudoWrenches(steer=sum(steer_by_source.values()),
+                                            steer_by_source=steer_by_source))
+            return
+        output.set_value(PseudoWrenches.of(
+            np.array(body, dtype=np.int64), np.array(p_BP), np.array(force),
+            np.array(torque), source, float(sum(steer_by_source.values())),
+            steer_by_source))
