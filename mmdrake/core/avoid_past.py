@@ -9,7 +9,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from mmdrake.core.noise import gain_with_extra
-from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches
+from mmdrake.core.optional_input import OptionalInput
+from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches, bodies, rows
 from mmdrake.core.robot import RobotModel, wrap_angle
 
 AVOID_PAST_IGNORED = 4  # samples; the most recent stored positions never repel
@@ -46,13 +47,15 @@ class AvoidPast(LeafSystem):
         self._gain, self._radius = float(gain), float(radius)
         self._memory, self._ignore = int(memory), int(ignore_recent)
         self._steer_gain = float(steer_gain)
-        self._base = np.array([robot.base_body])
+        self._base = bodies(robot.base_body)
+        self._zero_row = rows(0.0, 0.0, 0.0)
+        self._source = ("avoid_past",)
         self._i_xy = [robot.q_index["base_x"], robot.q_index["base_y"]]
         self._i_steer = robot.q_index["steer"]
         # State: `memory` positions (x, y) then the number stored so far.
         self._state = self.DeclareDiscreteState(np.zeros(2 * self._memory + 1))
         self._position_port = self.DeclareVectorInputPort("position", robot.nq)
-        self._extra_port = self.DeclareVectorInputPort("extra_gain", 1)
+        self._extra = OptionalInput(self.DeclareVectorInputPort("extra_gain", 1), 0.0)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._store)
         self.DeclareAbstractOutputPort(
             "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc)
@@ -67,10 +70,13 @@ class AvoidPast(LeafSystem):
             (points.reshape(-1), [min(n + 1, self._memory)])))
 
     def _calc(self, context, output):
+        gain = gain_with_extra(self._gain, self._extra, context)
+        if gain == 0.0:
+            output.set_value(NO_WRENCHES)
+            return
         x = context.get_discrete_state(self._state).get_value()
         n = int(x[-1]) - self._ignore
-        gain = gain_with_extra(self._gain, self._extra_port, context)
-        if n <= 0 or gain == 0.0:
+        if n <= 0:
             output.set_value(NO_WRENCHES)
             return
         points = x[:-1].reshape(self._memory, 2)[-int(x[-1]):-self._ignore]
@@ -84,7 +90,6 @@ class AvoidPast(LeafSystem):
         f = (gain * (self._radius - r[near]) / self._radius / r[near]) @ d[near]
         steer = self._steer_gain * (np.linalg.norm(f) / gain) * wrap_angle(
             math.atan2(f[1], f[0]) - q[self._i_steer])
-        output.set_value(PseudoWrenches(
-            body=self._base, p_BP=np.zeros((1, 3)), force=[[f[0], f[1], 0.0]],
-            torque=np.zeros((1, 3)), source=["avoid_past"], steer=steer,
-            steer_by_source={"avoid_past": steer}))
+        output.set_value(PseudoWrenches.of(
+            self._base, self._zero_row, np.array(((f[0], f[1], 0.0),)), self._zero_row,
+            self._source, float(steer), {"avoid_past": steer}))

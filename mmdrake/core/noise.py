@@ -8,15 +8,16 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches
+from mmdrake.core.optional_input import OptionalInput
+from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches, bodies, rows
 from mmdrake.core.robot import RobotModel, wrap_angle
 
 PERSISTENCE = 1.0  # s; how long the noise keeps one direction
 
 
-def gain_with_extra(gain: float, port, context) -> float:
+def gain_with_extra(gain: float, extra: OptionalInput, context) -> float:
     """`gain` plus the optional input's value, when that input is connected."""
-    return gain + port.Eval(context)[0] if port.HasValue(context) else gain
+    return gain + extra.port.Eval(context)[0] if extra.has_value(context) else gain
 
 
 class Noise(LeafSystem):
@@ -46,12 +47,14 @@ class Noise(LeafSystem):
         self._gain, self._persistence = float(gain), float(persistence)
         self._seed = int(seed)
         self._steer_gain = float(steer_gain)
-        self._base = np.array([robot.base_body])
+        self._base = bodies(robot.base_body)
+        self._zero_row = rows(0.0, 0.0, 0.0)
+        self._source = ("noise",)
         self._i_steer = robot.q_index["steer"]
         self._window = -1
         self._angle = 0.0
         self._position_port = self.DeclareVectorInputPort("position", robot.nq)
-        self._extra_port = self.DeclareVectorInputPort("extra_gain", 1)
+        self._extra = OptionalInput(self.DeclareVectorInputPort("extra_gain", 1), 0.0)
         self.DeclareAbstractOutputPort(
             "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc)
 
@@ -64,15 +67,14 @@ class Noise(LeafSystem):
         return self._angle
 
     def _calc(self, context, output):
-        gain = gain_with_extra(self._gain, self._extra_port, context)
+        gain = gain_with_extra(self._gain, self._extra, context)
         if gain == 0.0:
             output.set_value(NO_WRENCHES)
             return
         a = self.direction(context.get_time())
         steer = self._steer_gain * wrap_angle(
             a - self._position_port.Eval(context)[self._i_steer])
-        output.set_value(PseudoWrenches(
-            body=self._base, p_BP=np.zeros((1, 3)),
-            force=[[gain * math.cos(a), gain * math.sin(a), 0.0]],
-            torque=np.zeros((1, 3)), source=["noise"], steer=steer,
-            steer_by_source={"noise": steer}))
+        output.set_value(PseudoWrenches.of(
+            self._base, self._zero_row,
+            np.array(((gain * math.cos(a), gain * math.sin(a), 0.0),)), self._zero_row,
+            self._source, float(steer), {"noise": steer}))

@@ -7,6 +7,7 @@ from pydrake.geometry import QueryObject
 from pydrake.systems.framework import LeafSystem
 
 from mmdrake.core.avoid_static_obstacle import Proximity, RepulsionProfile, limb_wrench
+from mmdrake.core.optional_input import OptionalInput
 from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches
 from mmdrake.extensions.velocity_damper import SELF_MARGIN
 
@@ -42,7 +43,7 @@ class AvoidSelf(LeafSystem):
             "query", AbstractValue.Make(QueryObject()))
         self._proximity_port = self.DeclareAbstractInputPort(
             "proximity", AbstractValue.Make(Proximity()))
-        self._repulsion_port = self.DeclareVectorInputPort("repulsion_scale", 1)
+        self._repulsion = OptionalInput(self.DeclareVectorInputPort("repulsion_scale", 1))
         self.DeclareAbstractOutputPort(
             "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc)
 
@@ -51,9 +52,7 @@ class AvoidSelf(LeafSystem):
         if not prox.self_distance:
             output.set_value(NO_WRENCHES)
             return
-        scale = 1.0
-        if self._repulsion_port.HasValue(context):
-            scale = self._repulsion_port.Eval(context)[0]
+        scale = self._repulsion.value(context)
         query = self._query_port.Eval(context)
         body, p_BP, force, torque, source = [], [], [], [], []
         rows = (body, p_BP, force, torque)

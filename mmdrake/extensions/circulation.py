@@ -10,7 +10,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from mmdrake.core.avoid_static_obstacle import Proximity, RepulsionProfile
-from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches
+from mmdrake.core.optional_input import OptionalInput
+from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches, bodies, rows
 from mmdrake.core.robot import RobotModel, wrap_angle
 
 
@@ -59,9 +60,13 @@ class Circulation(LeafSystem):
         self._position_port = self.DeclareVectorInputPort("position", robot.nq)
         self._proximity_port = self.DeclareAbstractInputPort(
             "proximity", AbstractValue.Make(Proximity()))
-        self._scale_port = self.DeclareVectorInputPort("circulation_scale", 1)
-        self._repulsion_port = self.DeclareVectorInputPort("repulsion_scale", 1)
-        self._route_port = self.DeclareVectorInputPort("route_heading", 3)
+        self._scale = OptionalInput(self.DeclareVectorInputPort("circulation_scale", 1))
+        self._repulsion = OptionalInput(self.DeclareVectorInputPort("repulsion_scale", 1))
+        self._route = OptionalInput(self.DeclareVectorInputPort("route_heading", 3))
+        self._route_port = self._route.port
+        self._body = bodies(self._base_body)
+        self._zero_row = rows(0.0, 0.0, 0.0)
+        self._source = ("circulation",)
         self._sense = self.DeclareDiscreteState(1)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update_sense)
         self.DeclareAbstractOutputPort(
@@ -72,18 +77,15 @@ class Circulation(LeafSystem):
         the robot. Through J^T it is what the obstacles push the base with (the arm
         rides on the base), so the base circulates when its arm, reaching ahead,
         meets an obstacle first."""
-        R = np.zeros(2)
-        for k, distance in enumerate(prox.distance):
-            R += self._profile(distance) * prox.n_away[k][:2]
-        return R
+        return prox.horizontal_repulsion(self._profile)
 
     def _circulation_gain(self, context) -> tuple[float, bool]:
         """(gain, following): the gain, scaled by the pilot's input when connected;
         a scale above 1 is the pilot's boundary following, which keeps the sense
         and, with `circulation` 0 (off), switches it on at the scale itself."""
-        if not self._scale_port.HasValue(context):
+        if not self._scale.has_value(context):
             return self._circulation, False
-        scale = self._scale_port.Eval(context)[0]
+        scale = self._scale.port.Eval(context)[0]
         following = scale > 1.0
         if self._circulation:
             return self._circulation * scale, following
@@ -98,7 +100,7 @@ class Circulation(LeafSystem):
         elif sense == 0.0:
             q = self._position_port.Eval(context)
             g = self._goal[:2] - q[self._i_xy]
-            if self._sense_from_route and self._route_port.HasValue(context):
+            if self._sense_from_route and self._route.has_value(context):
                 wx, wy, ok = self._route_port.Eval(context)
                 if ok and (wx, wy) != tuple(q[self._i_xy]):
                     g = np.array([wx, wy]) - q[self._i_xy]
@@ -115,14 +117,11 @@ class Circulation(LeafSystem):
         if not R.any():
             output.set_value(NO_WRENCHES)
             return
-        scale = 1.0
-        if self._repulsion_port.HasValue(context):
-            scale = self._repulsion_port.Eval(context)[0]
+        scale = self._repulsion.value(context)
         steer_angle = self._position_port.Eval(context)[self._i_steer]
         f = gain * scale * sense * np.array([-R[1], R[0], 0.0])
         s = (self._steer_gain * math.hypot(f[0], f[1]) / self._profile.gain
              * wrap_angle(math.atan2(f[1], f[0]) - steer_angle))
-        output.set_value(PseudoWrenches(
-            body=[self._base_body], p_BP=np.zeros((1, 3)), force=[f],
-            torque=np.zeros((1, 3)), source=["circulation"], steer=s,
-            steer_by_source={"circulation": s}))
+        output.set_value(PseudoWrenches.of(
+            self._body, self._zero_row, f.reshape(1, 3), self._zero_row, self._source,
+            float(s), {"circulation": s}))

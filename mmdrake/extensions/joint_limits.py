@@ -6,7 +6,8 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from mmdrake.core.pseudo_wrench import PseudoWrenches
+from mmdrake.core.optional_input import OptionalInput
+from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches
 from mmdrake.core.robot import ARM_JOINTS, RobotModel
 
 MARGIN = 0.35  # rad; the push acts within this distance of a limit
@@ -47,22 +48,29 @@ class AvoidJointLimits(LeafSystem):
                 joint.revolute_axis(), int(joint.child_body().index()),
                 int(joint.parent_body().index()), name))
         self._position_port = self.DeclareVectorInputPort("position", robot.nq)
-        self._scale_port = self.DeclareVectorInputPort("gain_scale", 1)
+        self._scale = OptionalInput(self.DeclareVectorInputPort("gain_scale", 1))
         self.DeclareAbstractOutputPort(
             "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc)
 
     def _calc(self, context, output):
         q = self._position_port.Eval(context)
+        values = q.tolist()
+        margin = self._margin
+        near = [j for j in self._joints
+                if values[j[0]] - j[1] < margin or j[2] - values[j[0]] < margin]
+        if not near:
+            output.set_value(NO_WRENCHES)
+            return
         gain = self._gain
-        if self._scale_port.HasValue(context):
-            gain *= self._scale_port.Eval(context)[0]
+        if self._scale.has_value(context):
+            gain *= self._scale.port.Eval(context)[0]
         body, torque, source = [], [], []
-        for i, lo, hi, frame, axis, child, parent, name in self._joints:
+        for i, lo, hi, frame, axis, child, parent, name in near:
             push = 0.0
-            if q[i] - lo < self._margin:
-                push = gain * (self._margin - (q[i] - lo)) / self._margin
-            elif hi - q[i] < self._margin:
-                push = -gain * (self._margin - (hi - q[i])) / self._margin
+            if values[i] - lo < margin:
+                push = gain * (margin - (values[i] - lo)) / margin
+            elif hi - values[i] < margin:
+                push = -gain * (margin - (hi - values[i])) / margin
             if push == 0.0:
                 continue
             self._kin.set(q)

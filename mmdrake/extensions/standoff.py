@@ -8,7 +8,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches
+from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches, bodies, rows
 from mmdrake.core.robot import RobotModel, horizontal_reach
 
 SLACK = 0.05  # m; the standoff radius is the arm's reach at the goal's height less this
@@ -39,7 +39,9 @@ class Standoff(LeafSystem):
         self._goal = np.asarray(goal, dtype=float).reshape(3)
         self._gain = float(gain)
         self._radius = horizontal_reach(self._goal[2]) - SLACK
-        self._body = np.array([robot.base_body])
+        self._body = bodies(robot.base_body)
+        self._zero_row = rows(0.0, 0.0, 0.0)
+        self._source = ("standoff",)
         self._i_x = robot.q_index["base_x"]
         self._i_y = robot.q_index["base_y"]
         self._position_port = self.DeclareVectorInputPort("position", robot.nq)
@@ -55,6 +57,6 @@ class Standoff(LeafSystem):
             output.set_value(NO_WRENCHES)
             return
         push = self._gain * min(1.0, (self._radius - r) / RAMP) / r
-        output.set_value(PseudoWrenches(
-            body=self._body, p_BP=np.zeros((1, 3)), force=[[-push * dx, -push * dy, 0.0]],
-            torque=np.zeros((1, 3)), source=["standoff"]))
+        output.set_value(PseudoWrenches.of(
+            self._body, self._zero_row, np.array(((-push * dx, -push * dy, 0.0),)),
+            self._zero_row, self._source))

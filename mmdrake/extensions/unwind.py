@@ -15,7 +15,8 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches
+from mmdrake.core.optional_input import OptionalInput
+from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches, bodies, rows
 from mmdrake.core.robot import RobotModel, arm_reach, wrap_angle
 
 REACHING_BACK = 0.05  # m; an arm whose tip is this far behind the waist axis
@@ -71,14 +72,18 @@ class Unwind(LeafSystem):
         waist = robot.plant.GetJointByName("waist", robot.instance)
         self._bodies = [int(waist.child_body().index()), int(waist.parent_body().index())]
         self._position_port = self.DeclareVectorInputPort("position", robot.nq)
-        self._scale_port = self.DeclareVectorInputPort("unwind_scale", 1)
+        self._scale = OptionalInput(self.DeclareVectorInputPort("unwind_scale", 1))
+        self._body = bodies(*self._bodies)
+        self._zero_rows = rows(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        self._source = ("unwind", "unwind")
         self.DeclareAbstractOutputPort(
             "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc)
 
     def torque(self, context, q) -> float:
         """The waist pseudo-torque; 0 while the short way is open or the gate is 0."""
-        scale = (self._scale_port.Eval(context)[0]
-                 if self._scale_port.HasValue(context) else 1.0)
+        scale = self._scale.value(context)
+        if scale == 0.0:
+            return 0.0
         dx = self._goal[0] - q[self._i_x]
         dy = self._goal[1] - q[self._i_y]
         if scale == 0.0 or dx * dx + dy * dy < 1e-12:
@@ -88,10 +93,13 @@ class Unwind(LeafSystem):
             reach=arm_reach(*q[self._i_bend]))
 
     def _calc(self, context, output):
+        if self._scale.value(context) == 0.0:
+            output.set_value(NO_WRENCHES)
+            return
         turn = self.torque(context, self._position_port.Eval(context))
         if not turn:
             output.set_value(NO_WRENCHES)
             return
-        output.set_value(PseudoWrenches(
-            body=self._bodies, p_BP=np.zeros((2, 3)), force=np.zeros((2, 3)),
-            torque=[[0.0, 0.0, turn], [0.0, 0.0, -turn]], source=["unwind", "unwind"]))
+        output.set_value(PseudoWrenches.of(
+            self._body, self._zero_rows, self._zero_rows,
+            np.array(((0.0, 0.0, turn), (0.0, 0.0, -turn))), self._source))

@@ -9,7 +9,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches
+from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches, bodies, rows
 from mmdrake.core.robot import RobotModel, wrap_angle
 
 
@@ -34,7 +34,9 @@ class MoveToWaypoint(LeafSystem):
     def __init__(self, robot: RobotModel, *, steer_gain: float = 1.0):
         super().__init__()
         self._steer_gain = float(steer_gain)
-        self._base = np.array([robot.base_body])
+        self._base = bodies(robot.base_body)
+        self._zero_row = rows(0.0, 0.0, 0.0)
+        self._source = ("waypoint",)
         self._i_xy = [robot.q_index["base_x"], robot.q_index["base_y"]]
         self._i_steer = robot.q_index["steer"]
         self._position_port = self.DeclareVectorInputPort("position", robot.nq)
@@ -43,15 +45,17 @@ class MoveToWaypoint(LeafSystem):
             "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc)
 
     def _calc(self, context, output):
-        wx, wy, gain = self._waypoint_port.Eval(context)
-        q = self._position_port.Eval(context)
+        wx, wy, gain = self._waypoint_port.Eval(context).tolist()
+        if gain == 0.0:
+            output.set_value(NO_WRENCHES)
+            return
+        q = self._position_port.Eval(context).tolist()
         dx, dy = wx - q[self._i_xy[0]], wy - q[self._i_xy[1]]
         r = math.hypot(dx, dy)
-        if gain == 0.0 or r < 1e-9:
+        if r < 1e-9:
             output.set_value(NO_WRENCHES)
             return
         steer = self._steer_gain * wrap_angle(math.atan2(dy, dx) - q[self._i_steer])
-        output.set_value(PseudoWrenches(
-            body=self._base, p_BP=np.zeros((1, 3)),
-            force=[[gain * dx / r, gain * dy / r, 0.0]], torque=np.zeros((1, 3)),
-            source=["waypoint"], steer=steer, steer_by_source={"waypoint": steer}))
+        output.set_value(PseudoWrenches.of(
+            self._base, self._zero_row, np.array(((gain * dx / r, gain * dy / r, 0.0),)),
+            self._zero_row, self._source, steer, {"waypoint": steer}))
