@@ -122,7 +122,8 @@ class MoveRobot(LeafSystem):
                     context, kV, frame, np.array(points).T, world, world)
                 tau += np.concatenate(forces) @ Jv
                 torque = np.array(torques).sum(axis=0)
-            if torque.any():
+            t0, t1, t2 = torque.tolist()
+            if t0 or t1 or t2:
                 Jw = plant.CalcJacobianAngularVelocity(context, kV, frame, world, world)
                 tau += torque @ Jw
         return tau
@@ -146,7 +147,7 @@ class MoveRobot(LeafSystem):
     def _calc_torques(self, context, value):
         live, steer = [], 0
         for port in self._wrench_ports:
-            w = port.Eval(context)
+            w = port.EvalAbstract(context).get_value()
             if w.halt:
                 value.set_value((np.zeros(len(RATES)), np.zeros(3)))
                 return
@@ -182,17 +183,21 @@ class SpeedLimits(LeafSystem):
     def __init__(self, robot: RobotModel):
         super().__init__()
         self._limits = robot.rate_limits.copy()
+        self._steer_limit = float(self._limits[0])
+        self._others = list(enumerate(self._limits[1:].tolist(), start=1))
         self._rates_port = self.DeclareVectorInputPort("rates", len(RATES))
         self.DeclareVectorOutputPort("rates", BasicVector(len(RATES)), self._calc)
 
     def limit(self, rates: np.ndarray) -> np.ndarray:
         """Applies the speed limits (see the class docstring)."""
-        out = np.array(rates, dtype=float)
-        out[0] = min(max(out[0], -self._limits[0]), self._limits[0])
-        ratio = np.max(np.abs(out[1:]) / self._limits[1:])
+        out = np.asarray(rates, dtype=float).tolist()
+        limit = self._steer_limit
+        out[0] = min(max(out[0], -limit), limit)
+        ratio = max(abs(out[i]) / limit_i for i, limit_i in self._others)
         if ratio > 1.0:
-            out[1:] /= ratio
-        return out
+            for i in range(1, len(out)):
+                out[i] /= ratio
+        return np.array(out)
 
     def _calc(self, context, output):
         output.SetFromVector(self.limit(self._rates_port.Eval(context)))

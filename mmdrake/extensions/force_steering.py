@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
@@ -76,10 +75,10 @@ class ForceSteering(LeafSystem):
         discrete_state.set_value(self._line, [0.0, 0.0] if line is None else [line, 1.0])
 
     def _calc(self, context, output):
-        fx, fy, tau_steer = self._force_port.Eval(context)
+        fx, fy, tau_steer = self._force_port.Eval(context).tolist()
         s = self._position_port.Eval(context)[self._q_steer]
-        c = self._damping_port.Eval(context)
-        rates = np.array(self._rates_port.Eval(context))
+        c = self._damping_port.Eval(context).tolist()
+        rates = self._rates_port.Eval(context)
         line = math.atan2(fy, fx) if fx or fy else None
         error = 0.0 if line is None else fold_line_angle(line - s)
         rates[0] = (tau_steer + self._gain * error) / c[0]
@@ -115,8 +114,8 @@ class Sliding(LeafSystem):
         if not slide_range > margin:
             raise ValueError(f"slide_range {slide_range} must exceed margin {margin}")
         self._range, self._margin = float(slide_range), float(margin)
-        self._base_ids = {gid for gid, info in robot_geometries.items()
-                          if info.body == robot.base_body}
+        self._base_keys = {gid.get_value() for gid, info in robot_geometries.items()
+                           if info.body == robot.base_body}
         self._force_port = self.DeclareVectorInputPort("base_pseudo_forces", 3)
         self._proximity_port = self.DeclareAbstractInputPort(
             "proximity", AbstractValue.Make(Proximity()))
@@ -124,7 +123,7 @@ class Sliding(LeafSystem):
 
     def slide(self, fx: float, fy: float, prox: Proximity) -> tuple[float, float]:
         for i, d in enumerate(prox.distance):
-            if prox.robot_id[i] not in self._base_ids:
+            if prox.robot_id[i].get_value() not in self._base_keys:
                 continue
             n = prox.n_away[i]
             norm = math.hypot(n[0], n[1])
@@ -138,8 +137,11 @@ class Sliding(LeafSystem):
         return fx, fy
 
     def _calc(self, context, output):
-        fx, fy, tau_steer = self._force_port.Eval(context)
-        prox = self._proximity_port.Eval(context)
-        if len(prox):
-            fx, fy = self.slide(fx, fy, prox)
+        forces = self._force_port.Eval(context)
+        prox = self._proximity_port.EvalAbstract(context).get_value()
+        if not prox.distance:
+            output.SetFromVector(forces)
+            return
+        fx, fy, tau_steer = forces.tolist()
+        fx, fy = self.slide(fx, fy, prox)
         output.SetFromVector([fx, fy, tau_steer])

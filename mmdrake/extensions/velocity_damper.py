@@ -15,6 +15,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from mmdrake.core.avoid_static_obstacle import Proximity
+from mmdrake.core.optional_input import OptionalInput
 from mmdrake.core.robot import RATES, RobotModel
 
 OBSTACLE_MARGIN = 0.01  # m; the clearance the damper keeps from obstacles
@@ -64,7 +65,7 @@ class VelocityDamper(LeafSystem):
         self._rates_port = self.DeclareVectorInputPort("rates", len(RATES))
         self._proximity_port = self.DeclareAbstractInputPort(
             "proximity", AbstractValue.Make(Proximity()))
-        self._command_port = self.DeclareVectorInputPort("base_command", 3)
+        self._command = OptionalInput(self.DeclareVectorInputPort("base_command", 3))
         self.DeclareVectorOutputPort("rates", BasicVector(len(RATES)), self._calc)
 
     def generalized_velocities(self, q, rates) -> np.ndarray:
@@ -121,10 +122,13 @@ class VelocityDamper(LeafSystem):
         return k
 
     def _calc(self, context, output):
-        rates = np.array(self._rates_port.Eval(context))
-        q = self._position_port.Eval(context)
-        k = self.scale(q, rates, self._proximity_port.Eval(context))
+        rates = self._rates_port.Eval(context)
+        prox = self._proximity_port.EvalAbstract(context).get_value()
+        if not prox.distance and not prox.self_distance:
+            output.SetFromVector(rates)  # k = 1
+            return
+        k = self.scale(self._position_port.Eval(context), rates, prox)
         rates[1:] *= k
-        if self._command_port.HasValue(context) and self._command_port.Eval(context)[2]:
+        if self._command.has_value(context) and self._command.port.Eval(context)[2]:
             rates[0] *= k
         output.SetFromVector(rates)
