@@ -114,6 +114,10 @@ class Proximity:
         self._repulsion = (profile, R)
         return R
 
+    def __deepcopy__(self, memo) -> Proximity:
+        """Itself: read-only, as every value a port holds (a context's Clone)."""
+        return self
+
     def __len__(self) -> int:
         return len(self.distance)
 
@@ -219,7 +223,7 @@ class AvoidStaticObstacles(LeafSystem):
         return self._profile
 
     def _calc_proximity(self, context, output):
-        query = self._query_port.Eval(context)
+        query = self._query_port.EvalAbstract(context).get_value()
         prox = Proximity()
         obstacles, parts = self._obstacle_keys, self._part_keys
         influence = self._profile.influence
@@ -261,11 +265,11 @@ class AvoidStaticObstacles(LeafSystem):
         output.set_value(prox)
 
     def _calc_clearance(self, context, output):
-        prox = self._proximity_port.Eval(context)
+        prox = self._proximity_port.EvalAbstract(context).get_value()
         output.SetAtIndex(0, min(prox.distance, default=self._profile.influence))
 
     def _calc_wrenches(self, context, output):
-        prox = self._proximity_port.Eval(context)
+        prox = self._proximity_port.EvalAbstract(context).get_value()
         if not prox.distance:
             output.set_value(NO_WRENCHES)
             return
@@ -292,7 +296,7 @@ class AvoidStaticObstacles(LeafSystem):
                 torque.append(ZERO)
             else:
                 if query is None:
-                    query = self._query_port.Eval(context)
+                    query = self._query_port.EvalAbstract(context).get_value()
                 limb_wrench(query, info, gid, prox.p_GC[k], f, rows)
             nx, ny = n_away[0], n_away[1]
             if info.body == self._base_body and (nx or ny):

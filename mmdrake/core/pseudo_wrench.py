@@ -92,6 +92,11 @@ class PseudoWrenches:
         w.halt = halt
         return w
 
+    def __deepcopy__(self, memo) -> PseudoWrenches:
+        """The bundle itself: bundles are read-only, and a context's Clone (which
+        deep-copies its abstract values) then shares them."""
+        return self
+
     def __len__(self) -> int:
         return self.body.size
 

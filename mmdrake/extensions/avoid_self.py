@@ -48,12 +48,12 @@ class AvoidSelf(LeafSystem):
             "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc)
 
     def _calc(self, context, output):
-        prox = self._proximity_port.Eval(context)
+        prox = self._proximity_port.EvalAbstract(context).get_value()
         if not prox.self_distance:
             output.set_value(NO_WRENCHES)
             return
         scale = self._repulsion.value(context)
-        query = self._query_port.Eval(context)
+        query = self._query_port.EvalAbstract(context).get_value()
         body, p_BP, force, torque, source = [], [], [], [], []
         rows = (body, p_BP, force, torque)
         for k, distance in enumerate(prox.self_distance):

@@ -93,7 +93,7 @@ class Circulation(LeafSystem):
 
     def _update_sense(self, context, discrete_state):
         sense = context.get_discrete_state(self._sense).get_value()[0]
-        R = self._base_repulsion(self._proximity_port.Eval(context))
+        R = self._base_repulsion(self._proximity_port.EvalAbstract(context).get_value())
         _, following = self._circulation_gain(context)
         if not R.any():
             sense = sense if following else 0.0
@@ -113,7 +113,7 @@ class Circulation(LeafSystem):
         if gain <= 0.0 or sense == 0.0:
             output.set_value(NO_WRENCHES)
             return
-        R = self._base_repulsion(self._proximity_port.Eval(context))
+        R = self._base_repulsion(self._proximity_port.EvalAbstract(context).get_value())
         if not R.any():
             output.set_value(NO_WRENCHES)
             return
