@@ -24,7 +24,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from mmdrake.core.optional_input import OptionalInput
 from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches
-from mmdrake.core.robot import RobotModel, wrap_angle
+from mmdrake.core.robot import RobotModel, rotate, wrap_angle
 
 
 class RepulsionProfile:
@@ -148,7 +148,7 @@ def limb_wrench(query, info, gid, p_GC, f, out):
     out[0].append(info.body)
     out[1].append(ZERO)
     out[2].append(f)
-    out[3].append(cross(R_WG.multiply(p_GC - info.p_GBo), f))
+    out[3].append(cross(rotate(R_WG, p_GC - info.p_GBo), f))
 
 
 class AvoidStaticObstacles(LeafSystem):
@@ -285,8 +285,8 @@ class AvoidStaticObstacles(LeafSystem):
             magnitude = profile(distance) * scale
             if magnitude == 0.0:
                 continue
-            n_away = prox.n_away[k]
-            f = magnitude * n_away
+            nx, ny, nz = prox.n_away[k].tolist()
+            f = (magnitude * nx, magnitude * ny, magnitude * nz)
             key = sources[prox.obstacle_id[k].get_value()]
             source.append(key)
             if info.kind == "joint":
@@ -298,7 +298,6 @@ class AvoidStaticObstacles(LeafSystem):
                 if query is None:
                     query = self._query_port.EvalAbstract(context).get_value()
                 limb_wrench(query, info, gid, prox.p_GC[k], f, rows)
-            nx, ny = n_away[0], n_away[1]
             if info.body == self._base_body and (nx or ny):
                 if steer_angle is None:
                     steer_angle = self._position_port.Eval(context)[self._i_steer]

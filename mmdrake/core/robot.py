@@ -15,6 +15,7 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
@@ -184,6 +185,12 @@ class RobotModel:
                                         p_GBo=X_BG.inverse().translation().copy(),
                                         p_BG=X_BG.translation().copy())
         return out
+
+
+# X.multiply(p) and R.multiply(v) without pydrake's Python wrapper that reshapes the
+# result like the argument (the same C++ call; a 3-vector in, a 3-vector out).
+transform_point = getattr(RigidTransform.multiply, "__wrapped__", RigidTransform.multiply)
+rotate = getattr(RotationMatrix.multiply, "__wrapped__", RotationMatrix.multiply)
 
 
 def wrap_angle(a: float) -> float:

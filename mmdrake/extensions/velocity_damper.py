@@ -16,7 +16,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from mmdrake.core.avoid_static_obstacle import Proximity
 from mmdrake.core.optional_input import OptionalInput
-from mmdrake.core.robot import RATES, RobotModel
+from mmdrake.core.robot import RATES, RobotModel, transform_point
 
 OBSTACLE_MARGIN = 0.01  # m; the clearance the damper keeps from obstacles
 SELF_MARGIN = 0.003  # m; the clearance it keeps between the robot's own parts
@@ -50,7 +50,7 @@ class VelocityDamper(LeafSystem):
         super().__init__()
         self._rate = float(rate)
         self._margin, self._self_margin = float(margin), float(self_margin)
-        self._geometries = dict(robot_geometries)
+        self._geometries = {gid.get_value(): info for gid, info in robot_geometries.items()}
         self._robot = robot
         self._plant = robot.plant
         self._kin = robot.kinematics
@@ -84,10 +84,10 @@ class VelocityDamper(LeafSystem):
         out = np.empty((len(points), 3))
         groups: dict[int, tuple[list, list]] = {}
         for n, (gid, p_GC) in enumerate(points):
-            info = self._geometries[gid]
+            info = self._geometries[gid.get_value()]
             rows, p_BC = groups.setdefault(info.body, ([], []))
             rows.append(n)
-            p_BC.append(info.X_BG.multiply(p_GC))
+            p_BC.append(transform_point(info.X_BG, p_GC))
         for body, (rows, p_BC) in groups.items():
             J = self._plant.CalcJacobianTranslationalVelocity(
                 self._kin.context, JacobianWrtVariable.kV, self._frames[body],
