@@ -1,0 +1,121 @@
+"""The lean control step computes what the plain one does, bit for bit: MoveRobot
+walking the schemas' bundles, the damping in Python floats, the shared plant
+context, the optional inputs settled by the wiring, a context cloned mid-run."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from mmdrake.core.damping import PiecewiseLinear
+from mmdrake.core.move_robot import MoveRobot
+from mmdrake.core.optional_input import optional_inputs
+from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches
+from mmdrake.core.robot import make_robot_plant
+from mmdrake.sim.builder import build_diagram
+from mmdrake.tools import scenes
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return make_robot_plant()[1]
+
+
+def _bundles(robot, rng, sizes):
+    bodies = [int(b) for b in robot.plant.GetBodyIndices(robot.instance)]
+    out = []
+    for n in sizes:
+        torque = rng.normal(size=(n, 3)) * (rng.random((n, 1)) < 0.5)
+        out.append(PseudoWrenches(
+            body=rng.choice(bodies, n), p_BP=rng.normal(scale=0.2, size=(n, 3)),
+            force=rng.normal(size=(n, 3)), torque=torque,
+            source=[f"w{i}" for i in range(n)], steer=float(rng.normal())))
+    return out
+
+
+def test_move_robot_walking_the_bundles_equals_their_concatenation(robot):
+    """Summing the schemas' bundles one by one gives exactly the rates of the
+    concatenated bundle (paper 4.2's linear sum), for any mix of bodies."""
+    move = MoveRobot(robot, 4)
+    rng = np.random.default_rng(3)
+    for _ in range(30):
+        q = rng.uniform(np.maximum(robot.q_lower, -3), np.minimum(robot.q_upper, 3))
+        bundles = _bundles(robot, rng, rng.integers(0, 4, size=4))
+        total = PseudoWrenches.concatenate(bundles)
+        live = [b for b in bundles if len(b) or b.steer]
+        walked, base = move._fold(q, live, sum(b.steer for b in live))
+        np.testing.assert_array_equal(walked, move.rate_pseudo_torques(q, total))
+        tau = move.generalized_pseudo_forces(q, total)
+        np.testing.assert_array_equal(base, tau[[robot.v_index[n] for n in
+                                                 ("base_x", "base_y", "steer")]])
+        assert np.any(walked != 0)
+
+
+def test_damping_in_floats_is_numpy_interp():
+    rng = np.random.default_rng(1)
+    for _ in range(300):
+        n = int(rng.integers(1, 5))
+        xs, ys = np.sort(rng.uniform(0, 3, n)), rng.uniform(0.1, 20, n)
+        if n > 1 and np.any(np.diff(xs) <= 0):
+            continue
+        f = PiecewiseLinear(xs, ys)
+        for d in [*rng.uniform(-0.5, 3.5, 6), *xs, float("nan")]:
+            expected = float(np.interp(d, xs, ys))
+            assert f(d) == expected or (np.isnan(expected) and np.isnan(f(d)))
+
+
+def test_shared_kinematics_follows_the_positions(robot):
+    kin = robot.kinematics
+    assert kin is robot.kinematics
+    q = robot.default_positions()
+    q[robot.q_index["base_x"]] = 1.5
+    kin.set(q)
+    tip = robot.tip_frame.CalcPoseInWorld(kin.context).translation().copy()
+    q[robot.q_index["base_x"]] = 2.5
+    kin.set(q)
+    moved = robot.tip_frame.CalcPoseInWorld(kin.context).translation()
+    np.testing.assert_allclose(moved - tip, [1.0, 0.0, 0.0], atol=1e-12)
+
+
+def test_the_wiring_settles_every_optional_input():
+    """Each optional input knows whether the diagram connected it: the pilot's
+    settings are connected, and without the pilot none is."""
+    for pilot, expected in ((True, True), (False, False)):
+        s = scenes.make_scene(0, 1, "spheres", {"pilot": {"enabled": pilot}})
+        built = build_diagram(s)
+        seen = [(name, o.connected) for name, system in built.systems.items()
+                for o in optional_inputs(system)]
+        assert seen and all(c is not None for _, c in seen)
+        gains = [c for name, c in seen if name in ("noise", "avoid_past", "move_to_goal")]
+        assert gains and all(c is expected for c in gains)
+
+
+def test_a_context_clones_mid_run_and_steps_on_the_same():
+    """A run's context can be cloned after steps (its bundles and proximity are
+    shared, read-only) and the clone goes on exactly as the original."""
+    s = scenes.make_scene(1, 3, "spheres")
+    built = build_diagram(s)
+    simulator = Simulator(built.diagram)
+    simulator.Initialize()
+    simulator.AdvanceTo(0.5)
+    clone = simulator.get_context().Clone()
+    integrator = built.integrator
+    halfway = integrator.GetMyContextFromRoot(clone).get_discrete_state_vector() \
+        .CopyToVector()
+    simulator.AdvanceTo(1.0)
+    expected = integrator.GetMyContextFromRoot(simulator.get_context()) \
+        .get_discrete_state_vector().CopyToVector()
+    second = Simulator(built.diagram, clone)
+    second.AdvanceTo(1.0)
+    got = integrator.GetMyContextFromRoot(second.get_context()) \
+        .get_discrete_state_vector().CopyToVector()
+    np.testing.assert_array_equal(got, expected)
+    assert np.linalg.norm(got - halfway) > 0.1  # the robot moved on
+
+
+def test_pseudo_wrenches_of_takes_arrays_as_they_are():
+    body = np.array([2], dtype=np.int64)
+    rows = np.zeros((1, 3))
+    w = PseudoWrenches.of(body, rows, np.ones((1, 3)), rows, ("a",), 0.5)
+    assert w.body is body and w.force.shape == (1, 3) and w.steer == 0.5
+    assert dict(w.steer_by_source) == {} and not w.halt
+    assert len(NO_WRENCHES) == 0
