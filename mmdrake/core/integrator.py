@@ -49,6 +49,10 @@ class SynchroDriveIntegrator(LeafSystem):
         self._i_y = robot.q_index["base_y"]
         self._i_steer = robot.q_index["steer"]
         self._i_arm = robot.arm_q
+        # The same bounds as floats, for the step's float math.
+        self._rate_bounds = [(-x, x) for x in self._limits.tolist()]
+        self._q_bounds = list(zip(self._lower.tolist(), self._upper.tolist(), strict=True))
+        self._arm = list(zip(self._i_arm.tolist(), range(2, len(RATES)), strict=True))
         q0 = robot.default_positions() if q0 is None else np.asarray(q0, float)
         self._state = self.DeclareDiscreteState(q0)
         self.DeclareVectorInputPort("rates", len(RATES))
@@ -62,12 +66,12 @@ class SynchroDriveIntegrator(LeafSystem):
     def step(self, q: np.ndarray, rates: np.ndarray) -> np.ndarray:
         """One period of integration from positions q under commanded rates."""
         h = self._period
-        r = np.asarray(rates, dtype=float)
-        if not np.all(np.isfinite(r)):
-            raise RuntimeError(f"non-finite rate command {r.tolist()}")
-        r = np.clip(r, -self._limits, self._limits)
+        r = np.asarray(rates, dtype=float).tolist()
+        if not all(map(math.isfinite, r)):
+            raise RuntimeError(f"non-finite rate command {r}")
+        r = [min(max(x, lo), hi) for x, (lo, hi) in zip(r, self._rate_bounds, strict=True)]
         w, v = r[0], r[1]
-        q = np.array(q, dtype=float)
+        q = np.asarray(q, dtype=float).tolist()
         s0 = q[self._i_steer]
         s1 = s0 + w * h
         if abs(w * h) > 1e-9:
@@ -79,8 +83,10 @@ class SynchroDriveIntegrator(LeafSystem):
         q[self._i_x] += dx
         q[self._i_y] += dy
         q[self._i_steer] = s1
-        q[self._i_arm] += r[2:] * h
-        return np.clip(q, self._lower, self._upper)
+        for i, k in self._arm:
+            q[i] += r[k] * h
+        return np.array([min(max(x, lo), hi)
+                         for x, (lo, hi) in zip(q, self._q_bounds, strict=True)])
 
     def _update(self, context, discrete_state):
         q = context.get_discrete_state(self._state).get_value()
