@@ -44,7 +44,7 @@ class MoveToGoal(LeafSystem):
         self._gain = float(gain)
         self._steer_gain = float(steer_gain)
         self._tolerance = float(tolerance)
-        self._goal_xy = self._goal[:2].tolist()
+        self._goal_xyz = self._goal.tolist()
         self._i_x = robot.q_index["base_x"]
         self._i_y = robot.q_index["base_y"]
         self._i_steer = robot.q_index["steer"]
@@ -74,22 +74,26 @@ class MoveToGoal(LeafSystem):
 
     def _calc_distance(self, context, output):
         tip = self._tip_port.Eval(context)
-        error = self._goal - tip
-        output.SetAtIndex(0, math.sqrt(error.dot(error)))
+        output.SetAtIndex(0, self._error(tip.tolist())[3])
+
+    def _error(self, tip):
+        """(goal - tip, |goal - tip|) in floats: x, y, z, distance."""
+        gx, gy, gz = self._goal_xyz
+        ex, ey, ez = gx - tip[0], gy - tip[1], gz - tip[2]
+        return ex, ey, ez, math.sqrt(ex * ex + ey * ey + ez * ez)
 
     def _calc_wrenches(self, context, output):
-        error = self._goal - self._tip_port.Eval(context)
-        distance = math.sqrt(error.dot(error))
+        ex, ey, ez, distance = self._error(self._tip_port.Eval(context).tolist())
         if distance <= self._tolerance:
             output.set_value(HALT)
             return
-        force = (self._gain * self._scale.value(context) / distance) * error
+        k = self._gain * self._scale.value(context) / distance
         q = self._position_port.Eval(context).tolist()
-        dx = self._goal_xy[0] - q[self._i_x]
-        dy = self._goal_xy[1] - q[self._i_y]
+        dx = self._goal_xyz[0] - q[self._i_x]
+        dy = self._goal_xyz[1] - q[self._i_y]
         steer = 0.0
         if dx * dx + dy * dy > 1e-12:
             steer = self._steer_gain * wrap_angle(math.atan2(dy, dx) - q[self._i_steer])
         output.set_value(PseudoWrenches.of(
-            self._body, self._p_BP, force.reshape(1, 3), self._torque, self._source,
-            steer, {"goal": steer}))
+            self._body, self._p_BP, np.array(((k * ex, k * ey, k * ez),)), self._torque,
+            self._source, steer, {"goal": steer}))
