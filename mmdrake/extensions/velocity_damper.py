@@ -78,21 +78,26 @@ class VelocityDamper(LeafSystem):
         v[self._v_arm] = rates[2:]
         return v
 
-    def _point_velocities(self, points, v) -> np.ndarray:
-        """World velocities (k x 3) of robot points, each (geometry id, point in the
-        geometry's frame), with one Jacobian call per body."""
-        out = np.empty((len(points), 3))
+    def _point_velocities(self, points, v) -> list[list[float]]:
+        """World velocities (3 floats each) of robot points, each (geometry id, point
+        in the geometry's frame), with one Jacobian call per body."""
         groups: dict[int, tuple[list, list]] = {}
+        geometries = self._geometries
         for n, (gid, p_GC) in enumerate(points):
-            info = self._geometries[gid.get_value()]
-            rows, p_BC = groups.setdefault(info.body, ([], []))
-            rows.append(n)
-            p_BC.append(transform_point(info.X_BG, p_GC))
+            info = geometries[gid.get_value()]
+            group = groups.get(info.body)
+            if group is None:
+                group = groups[info.body] = ([], [])
+            group[0].append(n)
+            group[1].append(transform_point(info.X_BG, p_GC))
+        out = [None] * len(points)
         for body, (rows, p_BC) in groups.items():
             J = self._plant.CalcJacobianTranslationalVelocity(
                 self._kin.context, JacobianWrtVariable.kV, self._frames[body],
                 np.array(p_BC).T, self._world, self._world)
-            out[rows] = (J @ v).reshape(-1, 3)
+            velocities = (J @ v).tolist()
+            for j, n in enumerate(rows):
+                out[n] = velocities[3 * j:3 * j + 3]
         return out
 
     def scale(self, q, rates, prox: Proximity) -> float:
@@ -109,13 +114,16 @@ class VelocityDamper(LeafSystem):
         velocity = self._point_velocities(points, v)
         k = 1.0
         for i, d in enumerate(prox.distance):
-            closing = -(prox.n_away[i] @ velocity[i])
+            nx, ny, nz = prox.n_away[i].tolist()
+            vx, vy, vz = velocity[i]
+            closing = -(nx * vx + ny * vy + nz * vz)
             if closing > 0:
                 allowed = max(0.0, self._rate * (d - self._margin))
                 k = min(k, allowed / closing)
         for i, d in enumerate(prox.self_distance):
-            closing = -(prox.self_normal[i] @ (velocity[n + 2 * i]
-                                                - velocity[n + 2 * i + 1]))
+            nx, ny, nz = prox.self_normal[i].tolist()
+            (ax, ay, az), (bx, by, bz) = velocity[n + 2 * i], velocity[n + 2 * i + 1]
+            closing = -(nx * (ax - bx) + ny * (ay - by) + nz * (az - bz))
             if closing > 0:
                 allowed = max(0.0, self._rate * (d - self._self_margin))
                 k = min(k, allowed / closing)
