@@ -15,7 +15,8 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from mmdrake.core.avoid_static_obstacle import Proximity
-from mmdrake.core.robot import RATES, RobotKinematics, RobotModel
+from mmdrake.core.optional_input import OptionalInput
+from mmdrake.core.robot import RATES, RobotModel, transform_point
 
 OBSTACLE_MARGIN = 0.01  # m; the clearance the damper keeps from obstacles
 SELF_MARGIN = 0.003  # m; the clearance it keeps between the robot's own parts
@@ -49,10 +50,10 @@ class VelocityDamper(LeafSystem):
         super().__init__()
         self._rate = float(rate)
         self._margin, self._self_margin = float(margin), float(self_margin)
-        self._geometries = dict(robot_geometries)
+        self._geometries = {gid.get_value(): info for gid, info in robot_geometries.items()}
         self._robot = robot
         self._plant = robot.plant
-        self._kin = RobotKinematics(robot)
+        self._kin = robot.kinematics
         self._frames = robot.body_frames
         self._world = robot.plant.world_frame()
         self._v_x = robot.v_index["base_x"]
@@ -64,7 +65,7 @@ class VelocityDamper(LeafSystem):
         self._rates_port = self.DeclareVectorInputPort("rates", len(RATES))
         self._proximity_port = self.DeclareAbstractInputPort(
             "proximity", AbstractValue.Make(Proximity()))
-        self._command_port = self.DeclareVectorInputPort("base_command", 3)
+        self._command = OptionalInput(self.DeclareVectorInputPort("base_command", 3))
         self.DeclareVectorOutputPort("rates", BasicVector(len(RATES)), self._calc)
 
     def generalized_velocities(self, q, rates) -> np.ndarray:
@@ -77,21 +78,26 @@ class VelocityDamper(LeafSystem):
         v[self._v_arm] = rates[2:]
         return v
 
-    def _point_velocities(self, points, v) -> np.ndarray:
-        """World velocities (k x 3) of robot points, each (geometry id, point in the
-        geometry's frame), with one Jacobian call per body."""
-        out = np.empty((len(points), 3))
+    def _point_velocities(self, points, v) -> list[list[float]]:
+        """World velocities (3 floats each) of robot points, each (geometry id, point
+        in the geometry's frame), with one Jacobian call per body."""
         groups: dict[int, tuple[list, list]] = {}
+        geometries = self._geometries
         for n, (gid, p_GC) in enumerate(points):
-            info = self._geometries[gid]
-            rows, p_BC = groups.setdefault(info.body, ([], []))
-            rows.append(n)
-            p_BC.append(info.X_BG.multiply(p_GC))
+            info = geometries[gid.get_value()]
+            group = groups.get(info.body)
+            if group is None:
+                group = groups[info.body] = ([], [])
+            group[0].append(n)
+            group[1].append(transform_point(info.X_BG, p_GC))
+        out = [None] * len(points)
         for body, (rows, p_BC) in groups.items():
             J = self._plant.CalcJacobianTranslationalVelocity(
                 self._kin.context, JacobianWrtVariable.kV, self._frames[body],
                 np.array(p_BC).T, self._world, self._world)
-            out[rows] = (J @ v).reshape(-1, 3)
+            velocities = (J @ v).tolist()
+            for j, n in enumerate(rows):
+                out[n] = velocities[3 * j:3 * j + 3]
         return out
 
     def scale(self, q, rates, prox: Proximity) -> float:
@@ -108,23 +114,29 @@ class VelocityDamper(LeafSystem):
         velocity = self._point_velocities(points, v)
         k = 1.0
         for i, d in enumerate(prox.distance):
-            closing = -(prox.n_away[i] @ velocity[i])
+            nx, ny, nz = prox.n_away[i].tolist()
+            vx, vy, vz = velocity[i]
+            closing = -(nx * vx + ny * vy + nz * vz)
             if closing > 0:
                 allowed = max(0.0, self._rate * (d - self._margin))
                 k = min(k, allowed / closing)
         for i, d in enumerate(prox.self_distance):
-            closing = -(prox.self_normal[i] @ (velocity[n + 2 * i]
-                                                - velocity[n + 2 * i + 1]))
+            nx, ny, nz = prox.self_normal[i].tolist()
+            (ax, ay, az), (bx, by, bz) = velocity[n + 2 * i], velocity[n + 2 * i + 1]
+            closing = -(nx * (ax - bx) + ny * (ay - by) + nz * (az - bz))
             if closing > 0:
                 allowed = max(0.0, self._rate * (d - self._self_margin))
                 k = min(k, allowed / closing)
         return k
 
     def _calc(self, context, output):
-        rates = np.array(self._rates_port.Eval(context))
-        q = self._position_port.Eval(context)
-        k = self.scale(q, rates, self._proximity_port.Eval(context))
+        rates = self._rates_port.Eval(context)
+        prox = self._proximity_port.EvalAbstract(context).get_value()
+        if not prox.distance and not prox.self_distance:
+            output.SetFromVector(rates)  # k = 1
+            return
+        k = self.scale(self._position_port.Eval(context), rates, prox)
         rates[1:] *= k
-        if self._command_port.HasValue(context) and self._command_port.Eval(context)[2]:
+        if self._command.has_value(context) and self._command.port.Eval(context)[2]:
             rates[0] *= k
         output.SetFromVector(rates)
