@@ -64,7 +64,8 @@ class Pilot(LeafSystem):
     `circulation_scale` and `repulsion_scale`, the scales of the goal's pull, of
     the circulation and of the repulsive fields; `unwind`, the waist's unwinding
     switch. `waypoint` (3): x, y and gain for the move-to-waypoint schema (gain 0
-    off a route), gliding after the navigator's waypoint (`stages.aim`).
+    off a route, and then zeros), gliding after the navigator's waypoint
+    (`stages.aim`).
     `route_heading` (3): x, y of the navigator's waypoint from the base's position
     and 1, or zeros without one (nor before its cost-to-go is done; the avoid schema
     asks for it only when it chooses its circulation's sense).
@@ -184,8 +185,12 @@ class Pilot(LeafSystem):
         return calc
 
     def _calc_waypoint(self, context, output):
+        # Off a route (gain 0) the schema reads nothing else: no state to build.
+        gain = schema_settings(self._stage(context)).waypoint_gain
+        if gain == 0.0:
+            output.SetFromVector([0.0, 0.0, 0.0])
+            return
         s = self.state(context)
-        gain = schema_settings(s.stage).waypoint_gain
         output.SetFromVector([*aim(s, context.get_time(), self._rules.check_period),
                               gain])
 
@@ -200,13 +205,14 @@ class Pilot(LeafSystem):
     def _calc_base_command(self, context, output):
         """`motion_plan.track_command` at the timed motion's state nearest the base
         while it is driven, zero rates while it is planned, else zeros."""
-        s = self.state(context)
-        if s.stage == Stage.PLANNING:  # the base held
+        stage = self._stage(context)
+        if stage == Stage.PLANNING:  # the base held
             output.SetFromVector([0.0, 0.0, 1.0])
             return
-        if s.stage != Stage.TIMED:
+        if stage != Stage.TIMED:
             output.SetFromVector([0.0, 0.0, 0.0])
             return
+        s = self.state(context)
         q = self._position_port.Eval(context)
         bx, by = q[self._i_xy]
         steer = q[self._i_steer]

@@ -94,6 +94,7 @@ class RunMonitor(LeafSystem):
                                                    AbstractValue.Make(QueryObject())),
         }
         self._ports["pilot_failed"] = self.DeclareVectorInputPort("pilot_failed", 1)
+        self._has_command: bool | None = None
         self.DeclarePeriodicPublishEvent(period, 0.0, self._log)
         self.reset()
 
@@ -114,11 +115,13 @@ class RunMonitor(LeafSystem):
         self._coarse = np.inf
 
     def _self_clearance(self, prox) -> float:
-        best = np.inf
-        for d, (a, b) in zip(prox.self_distance, prox.self_parts, strict=True):
-            best = min(best, d)
-            if d < self.self_closest[0]:
-                self.self_closest = (d, a, b)
+        distances = prox.self_distance
+        if not len(distances):
+            return np.inf
+        best = min(distances)
+        if best < self.self_closest[0]:
+            i = list(distances).index(best)
+            self.self_closest = (best, *prox.self_parts[i])
         return best
 
     def _clearance(self, context) -> float:
@@ -174,7 +177,9 @@ class RunMonitor(LeafSystem):
         requested = p["requested_rates"].Eval(context)[1]
         c = p["damping"].Eval(context)[1]
         command = p["base_command"]
-        if command.HasValue(context) and command.Eval(context)[2]:
+        if self._has_command is None:  # connected or not: fixed once the diagram is
+            self._has_command = command.HasValue(context)
+        if self._has_command and command.Eval(context)[2]:
             force = abs(requested) * c
         else:
             fx, fy, _ = p["base_pseudo_forces"].Eval(context)
@@ -188,11 +193,11 @@ class RunMonitor(LeafSystem):
         p = self._ports
         distance = float(p["goal_distance"].Eval(context)[0])
         self.rows["t"].append(t)
-        self.rows["q"].append(p["position"].Eval(context).copy())
-        rates = p["rates"].Eval(context).copy()
+        self.rows["q"].append(p["position"].Eval(context))  # Eval returns a copy
+        rates = p["rates"].Eval(context)
         self.rows["rates"].append(rates)
         self.rows["drive_speeds"].append(self._drive_speeds(context, rates[1]))
-        self.rows["tip"].append(p["tip_position"].Eval(context).copy())
+        self.rows["tip"].append(p["tip_position"].Eval(context))
         self.rows["goal_distance"].append(distance)
         self.rows["clearance"].append(self._clearance(context))
         self._step += 1
