@@ -251,3 +251,15 @@ def test_a_long_inline_variant_is_yaml_not_a_file_name():
     assert name == "long"
     assert overrides["controller"]["avoid_obstacles"]["influence"] == 0.35
     assert overrides["controller"]["damping"]["elbow"] == {"values": [0.3]}
+
+
+def test_k0_scenes_are_shared_only_by_families_without_fixed_structure():
+    from mmdrake.tools.bench.suite import _dedupe, make_tasks
+
+    tasks = make_tasks([0, 1], [0, 1], ("mixed", "shelf", "clutter", "doorway"),
+                       {"default": {}})
+    kept = _dedupe(tasks)
+    k0 = sorted((t.family, t.seed) for t in kept if t.k == 0)
+    assert k0 == [("doorway", 0), ("doorway", 1), ("mixed", 0), ("mixed", 1),
+                  ("shelf", 0), ("shelf", 1)]
+    assert sum(t.k == 1 for t in kept) == 8

@@ -229,3 +229,98 @@ def test_route_lower_bound_counts_the_obstacles_and_no_run_beats_it():
             steer = scenes.steering_time_lower_bound(data)
             assert result.report["time_to_goal"] >= steer >= scenes.time_lower_bound(data)
     assert blocked >= 2  # three obstacles near the path often block it
+
+
+def _boxes(d, prefix):
+    return [ob for ob in d["obstacles"] if ob["name"].startswith(prefix)]
+
+
+def _rect(ob):
+    c, size = np.array(ob["position"][:2]), np.array(ob["shape"]["size"][:2])
+    return c - size / 2, c + size / 2
+
+
+def test_shelf_goals_sit_inside_a_cubby_open_toward_the_start():
+    from mmdrake.tools import scene_structures as st
+
+    for seed in range(30):
+        d = scenes.scene_data(seed, 1, "shelf")
+        start = np.array([d["start"]["base_x"], d["start"]["base_y"]])
+        goal = np.array(d["goal"])
+        assert d["start"] == scenes.scene_data(seed, 0)["start"]
+        assert goal[:2].tolist() == scenes.scene_data(seed, 0)["goal"][:2]
+        plinth = _boxes(d, "shelf_plinth")[0]
+        floor = plinth["shape"]["size"][2]
+        assert st.SHELF_FLOOR[0] <= floor <= st.SHELF_FLOOR[1]
+        assert floor + 0.1 - 1e-4 <= goal[2] <= floor + 0.2 + 1e-4
+        lo, hi = _rect(plinth)
+        # The open front is the plinth's side nearest the start, 0.12 m from the goal.
+        gaps = {(0, -1): goal[0] - lo[0], (0, 1): hi[0] - goal[0],
+                (1, -1): goal[1] - lo[1], (1, 1): hi[1] - goal[1]}
+        axis, side = max(((a, s) for a, s in gaps),
+                         key=lambda k: k[1] * (start[k[0]] - goal[k[0]]))
+        assert gaps[(axis, side)] == pytest.approx(st.SHELF_GOAL_DEPTH, abs=2e-4)
+        assert side * (start[axis] - goal[axis]) > 1.0
+        # The goal's cubby: between two side boards, under the bottom row's board.
+        sides = sorted(ob["position"][1 - axis] for ob in _boxes(d, "shelf_side_"))
+        assert any(a < goal[1 - axis] < b and b - a == pytest.approx(
+            st.SHELF_CUBBY[0] + st.SHELF_BOARD, abs=2e-4)
+            for a, b in zip(sides[:-1], sides[1:], strict=True))
+        board = _boxes(d, "shelf_board_0")[0]
+        assert goal[2] < board["position"][2] - st.SHELF_BOARD / 2
+        for ob in d["obstacles"]:
+            assert 0 <= ob["position"][0] <= scenes.ROOM
+            assert 0 <= ob["position"][1] <= scenes.ROOM
+            assert not point_in_obstacle(goal, _obstacle(ob), margin=0.04)
+
+
+def test_doorway_walls_cross_the_path_with_one_door_off_the_straight_line():
+    from mmdrake.tools import scene_structures as st
+
+    detours = 0
+    for seed in range(30):
+        d = scenes.scene_data(seed, 1, "doorway")
+        start = np.array([d["start"]["base_x"], d["start"]["base_y"]])
+        goal = np.array(d["goal"])
+        walls = _boxes(d, "wall_")
+        assert len(walls) == 2 and len(d["obstacles"]) == 3
+        thin = [int(np.argmin(w["shape"]["size"][:2])) for w in walls]
+        a = thin[0]
+        assert thin == [a, a] and walls[0]["position"][a] == walls[1]["position"][a]
+        at = walls[0]["position"][a]
+        assert (start[a] - at) * (goal[a] - at) < 0     # start and goal either side
+        spans = sorted(_rect(w)[0][1 - a] for w in walls), \
+            sorted(_rect(w)[1][1 - a] for w in walls)
+        door = (spans[1][0], spans[0][1])                # the gap between the pieces
+        assert st.DOOR_WIDTH[0] - 1e-3 <= door[1] - door[0] <= st.DOOR_WIDTH[1] + 1e-3
+        assert spans[0][0] < 0 and spans[1][1] > scenes.ROOM   # no way round
+        cross = start[1 - a] + (at - start[a]) / (goal[a] - start[a]) * (
+            goal[1 - a] - start[1 - a])
+        assert cross < door[0] - 0.3 + 1e-3 or cross > door[1] + 0.3 - 1e-3
+        assert scenes.base_reachable(d)
+        detours += scenes.route_time_lower_bound(d) > 1.05 * scenes.time_lower_bound(d)
+    assert detours >= 20
+
+
+def test_clutter_strews_k_obstacles_round_the_path_nested_in_k():
+    from mmdrake.tools import scene_structures as st
+
+    for seed in range(20):
+        d10, d20 = (scenes.scene_data(seed, k, "clutter") for k in (10, 20))
+        assert d20["obstacles"][:10] == d10["obstacles"] and len(d20["obstacles"]) == 20
+        ref = scenes.scene_data(seed, 0)
+        assert d20["start"] == ref["start"] and d20["goal"] == ref["goal"]
+        area = st.clutter_area([ref["start"]["base_x"], ref["start"]["base_y"]],
+                               ref["goal"], scenes.ROOM)
+        for ob in d20["obstacles"]:
+            assert np.all((area[:, 0] - 1e-4 <= ob["position"][:2])
+                          & (ob["position"][:2] <= area[:, 1] + 1e-4))
+
+
+@pytest.mark.parametrize("family", scenes.CONFINED_FAMILIES)
+def test_confined_scenes_build_with_a_free_start(family):
+    k = 20 if family == "clutter" else 1
+    for seed in range(4):
+        built = build_diagram(scenes.make_scene(seed, k, family))
+        assert len(built.obstacle_names) == len(scenes.scene_data(seed, k,
+                                                                  family)["obstacles"])

@@ -12,21 +12,34 @@ Families (what the obstacles are):
 - "floor": boxes and cylinders standing on the floor (they block the base);
 - "warehouse": a 40 m x 40 m hall crossed by three rows of racks with two gaps
   each, the start in one corner and the goal in the opposite one (a path of 40-50
-  m), and K floor obstacles near the straight line.
+  m), and K floor obstacles near the straight line;
+- "shelf": an open shelf unit of 3 x 2 cubbies (inner 0.40 m wide, 0.40 deep,
+  0.35 high) on a solid plinth, its open front toward the start (along x or y,
+  whichever the start lies more along), the goal 0.12 m inside a cubby of the bottom
+  row, whose floor is at 0.45-0.75 m; the goal's height is set by the cubby; K
+  floor obstacles near the path, none before the shelf's front;
+- "doorway": a wall 2 m high across the room (and past its sides), across the
+  start-goal line's main axis, 40-60% of the way, with one door 0.9-1.2 m wide
+  whose near edge is 0.3-1.5 m off the straight line; K floor obstacles near the
+  path, none in the door's passage;
+- "clutter": K obstacles as "mixed", strewn anywhere in the rectangle holding the
+  start and the goal, grown by 1 m (the suite's --k gives K: 10 and 20).
+(`scene_structures` builds the shelf and the wall, all of axis-aligned boxes.)
 
 Determinism: the start and goal come from `default_rng(seed)` alone, so every K and
-every family of one seed share them; the obstacles come from
+every family of one seed in the 8 m room share them (the shelf changes only the
+goal's height); the warehouse's from `default_rng([seed, family id, 0])`. The fixed
+structure (racks, shelf, wall), then the obstacles, come from
 `default_rng([seed, family id])`, drawn one after the other, so the scene with K = 3
-holds the K = 1 scene's obstacle plus two more. A scene is plain scenario data
-(`scene_data`), a checked `Scenario` (`make_scene`) or a YAML file that
+holds the K = 1 scene's obstacle plus two more; a family's id is its place in
+FAMILIES, counted from 1 (new families go at the end). A scene is plain scenario
+data (`scene_data`), a checked `Scenario` (`make_scene`) or a YAML file that
 `mmdrake run` replays (`write_scene`).
 
-`reachable` is a geometric check used to classify failures as "unreachable": the
-goal is at or above the lowest height the arm reaches without touching the base
-(`arm_reachable`; goals from 0.4 m are drawn, and below 0.445 m none is reachable
-contact-free), and some collision-free base position within the arm's reach of the
-goal is connected to the start in the plane (`base_reachable`). Both are necessary
-conditions for success, not sufficient ones.
+`reachable` (`mmdrake.tools.reachability`) classifies failures as "unreachable":
+the cheap necessary conditions (the goal's height, a base position in reach
+connected to the start), then a collision-free final pose found by inverse
+kinematics (`mmdrake.sim.feasibility`) when obstacles are near the goal.
 """
 
 from __future__ import annotations
@@ -40,18 +53,30 @@ import numpy as np
 from mmdrake.core.robot import (
     BASE_RADIUS,
     DRIVE_SPEED_LIMIT,
-    MIN_CONTACT_FREE_GOAL_HEIGHT,
     STEER_RATE_LIMIT,
     fold_line_angle,
     horizontal_reach,
 )
 from mmdrake.outputs.files import write_text
-from mmdrake.pilot.navigator import BaseMap, Navigator, goal_region
+from mmdrake.pilot.navigator import BaseMap, Navigator
 from mmdrake.sim import config as sc
 from mmdrake.sim import loading
+from mmdrake.tools import scene_structures as structures
+from mmdrake.tools.reachability import (  # noqa: F401 - the suite's checks
+    arm_reachable,
+    base_reachable,
+    final_pose,
+    obstacles_of,
+    reachable,
+)
 
 OPEN_FAMILIES = ("mixed", "spheres", "floor")  # the 8 m room
-FAMILIES = (*OPEN_FAMILIES, "warehouse")
+CONFINED_FAMILIES = ("shelf", "doorway", "clutter")  # the 8 m room too
+FAMILIES = (*OPEN_FAMILIES, "warehouse", *CONFINED_FAMILIES)
+# Families whose scenes hold fixed structure: their K = 0 scenes differ.
+STRUCTURED_FAMILIES = ("warehouse", "shelf", "doorway")
+_OBSTACLE_KINDS = {"warehouse": "floor", "shelf": "floor", "doorway": "floor",
+                   "clutter": "mixed"}
 _FAMILY_ID = {name: i + 1 for i, name in enumerate(FAMILIES)}
 
 ROOM = 8.0                      # m, square room
@@ -144,15 +169,19 @@ def _footprint_radius(ob: dict) -> float:
     return shape["radius"]
 
 
-def _draw_obstacle(rng, family: str, start, goal) -> dict:
-    """One obstacle near the straight path (not yet checked against anything)."""
+def _draw_obstacle(rng, family: str, start, goal, area=None) -> dict:
+    """One obstacle near the straight path, or anywhere in `area` ([[x0, x1],
+    [y0, y1]]) when given (not yet checked against anything)."""
     kind = {"spheres": "Sphere", "floor": ("Box", "Cylinder")[rng.integers(2)],
             "mixed": ("Sphere", "Box", "Cylinder")[rng.integers(3)]}[family]
-    t = rng.uniform(*PATH_SPAN)
-    offset = rng.uniform(-PATH_OFFSET, PATH_OFFSET)
-    path = goal[:2] - start
-    normal = np.array([-path[1], path[0]]) / np.linalg.norm(path)
-    xy = start + t * path + offset * normal
+    if area is None:
+        t = rng.uniform(*PATH_SPAN)
+        offset = rng.uniform(-PATH_OFFSET, PATH_OFFSET)
+        path = goal[:2] - start
+        normal = np.array([-path[1], path[0]]) / np.linalg.norm(path)
+        xy = start + t * path + offset * normal
+    else:
+        xy = rng.uniform(area[:, 0], area[:, 1])
     size = rng.uniform(*OBSTACLE_SIZE)
     if kind == "Sphere":
         z = rng.uniform(*SPHERE_CENTRE_HEIGHT)
@@ -202,6 +231,38 @@ def _acceptable(ob: dict, placed: list[dict], start, goal) -> bool:
     return True
 
 
+def _structure(family: str, rng, start, goal):
+    """The family's fixed obstacles, the goal (the shelf sets its height) and the
+    keep-out rectangles of its random obstacles (None: the open families' rule)."""
+    if family == "warehouse":
+        return _racks(rng), goal, None
+    if family in ("shelf", "doorway"):
+        build = structures.shelf if family == "shelf" else structures.doorway
+        return build(rng, start, goal, ROOM)
+    return [], goal, ([] if family == "clutter" else None)
+
+
+def _place(rng, k: int, family: str, start, goal, fixed, keep_out) -> list[dict]:
+    """K obstacles, drawn one after the other (so K = 3 holds the K = 1 scene's)."""
+    kinds = _OBSTACLE_KINDS.get(family, family)
+    area = structures.clutter_area(start, goal, ROOM) if family == "clutter" else None
+    obstacles: list[dict] = []
+    while len(obstacles) < k:
+        for attempt in range(_MAX_TRIES):
+            ob = _draw_obstacle(rng, kinds, start, goal, area)
+            others = fixed + obstacles if keep_out is None else obstacles
+            # Obstacles may overlap one another when the path is crowded.
+            if _acceptable(ob, others if attempt < _MAX_TRIES // 2 else [],
+                           start, goal) and (keep_out is None or structures.clear_of(
+                               ob["position"][:2], _footprint_radius(ob), keep_out)):
+                break
+        else:  # pragma: no cover - the corridor is never covered by start and goal
+            raise RuntimeError(f"cannot place obstacle {len(obstacles)}")
+        obstacles.append({"name": f"{ob['shape']['__tag__'].lower()}_{len(obstacles)}",
+                          **ob})
+    return obstacles
+
+
 def scene_data(seed: int, k: int, family: str = "mixed") -> dict:
     """The scene of `seed` with `k` obstacles as raw scenario data (a dict)."""
     _check_args(seed, k, family)
@@ -210,19 +271,11 @@ def scene_data(seed: int, k: int, family: str = "mixed") -> dict:
     start, steer, goal = _warehouse_start_and_goal(seed) if hall else \
         _start_and_goal(seed)
     rng = np.random.default_rng([seed, _FAMILY_ID[family]])
-    fixed = _racks(rng) if hall else []
-    obstacles: list[dict] = []
-    while len(obstacles) < k:
-        for attempt in range(_MAX_TRIES):
-            ob = _draw_obstacle(rng, "floor" if hall else family, start, goal)
-            # Obstacles may overlap one another when the path is crowded.
-            if _acceptable(ob, fixed + obstacles if attempt < _MAX_TRIES // 2 else [],
-                           start, goal):
-                break
-        else:  # pragma: no cover - the corridor is never covered by start and goal
-            raise RuntimeError(f"seed {seed}: cannot place obstacle {len(obstacles)}")
-        obstacles.append({"name": f"{ob['shape']['__tag__'].lower()}_{len(obstacles)}",
-                          **ob})
+    fixed, goal, keep_out = _structure(family, rng, start, goal)
+    try:
+        obstacles = _place(rng, k, family, start, goal, fixed, keep_out)
+    except RuntimeError as e:  # pragma: no cover
+        raise RuntimeError(f"seed {seed}: {e}") from None
     room = WAREHOUSE if hall else ROOM
     return {
         "name": scene_name(seed, k, family),
@@ -332,60 +385,9 @@ def route_time_lower_bound(data: dict, cell: float = 0.05) -> float | None:
     start = (data["start"]["base_x"], data["start"]["base_y"])
     room = data["room"]["size"][0]
     cell = max(cell, room / 400)  # at most 400 x 400 cells
-    nav = Navigator(BaseMap(_obstacles(data), 0.0, room, cell), data["goal"],
+    nav = Navigator(BaseMap(obstacles_of(data), 0.0, room, cell), data["goal"],
                     penalty=0.0, slack=0.0, only_from=start)
     length = nav.cost_at(*start)
     if not np.isfinite(length):
         return None
     return max(length / _GRID_DETOUR / DRIVE_SPEED_LIMIT, time_lower_bound(data))
-
-
-_SHAPES = {"Sphere": sc.Sphere, "Box": sc.Box, "Cylinder": sc.Cylinder}
-
-
-def _obstacles(data: dict) -> list[sc.Obstacle]:
-    """The scene's obstacles as scenario dataclasses (for the navigator's map)."""
-    out = []
-    for ob in data["obstacles"]:
-        fields = {k: v for k, v in ob["shape"].items() if k != "__tag__"}
-        shape = _SHAPES[ob["shape"]["__tag__"]](**fields)
-        out.append(sc.Obstacle(name=ob["name"], shape=shape, position=ob["position"]))
-    return out
-
-
-def arm_reachable(data: dict) -> bool:
-    """Whether some arm pose reaches the goal's height without touching the base
-    (robot.MIN_CONTACT_FREE_GOAL_HEIGHT)."""
-    return data["goal"][2] >= MIN_CONTACT_FREE_GOAL_HEIGHT
-
-
-def reachable(data: dict) -> bool:
-    """Both necessary conditions: the base can get near the goal, the arm reach it."""
-    return arm_reachable(data) and base_reachable(data)
-
-
-def base_reachable(data: dict, cell: float = 0.05) -> bool:
-    """Whether a collision-free base position within reach of the goal is connected
-    to the start (grid flood fill of the base's free space in the plane)."""
-    room = data["room"]["size"][0]
-    cell = max(cell, room / 400)  # at most 400 x 400 cells
-    base_map = BaseMap(_obstacles(data), -1.0, room + 1.0, cell)
-    free = base_map.clearance > 0
-    near = goal_region(base_map, data["goal"])
-    sx, sy = data["start"]["base_x"], data["start"]["base_y"]
-    i, j = base_map.index(sx, sy)
-    reached = np.zeros_like(free)
-    reached[i, j] = True  # the start is free by construction
-    while True:
-        grown = reached.copy()
-        grown[1:, :] |= reached[:-1, :]
-        grown[:-1, :] |= reached[1:, :]
-        grown[:, 1:] |= reached[:, :-1]
-        grown[:, :-1] |= reached[:, 1:]
-        grown &= free
-        grown[i, j] = True
-        if (grown & near).any():
-            return True
-        if np.array_equal(grown, reached):
-            return False
-        reached = grown

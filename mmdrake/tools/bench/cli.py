@@ -211,8 +211,10 @@ def register_cli(sub) -> None:
                    help="obstacle counts (default 0 1 3 5)")
     p.add_argument("--families", nargs="+", choices=scenes.FAMILIES,
                    help="scene families: mixed (spheres, boxes, cylinders), spheres "
-                        "(floating), floor (boxes and cylinders on the floor); "
-                        "default mixed")
+                        "(floating), floor (boxes and cylinders on the floor), "
+                        "warehouse (a 40 m hall of racks), shelf (the goal inside a "
+                        "cubby), doorway (a wall with one door), clutter (K "
+                        "obstacles strewn round the path); default mixed")
     p.add_argument("--variant", action="append", metavar="NAME=OVERRIDES",
                    help="a controller variant: scenario overrides as a YAML file or "
                         "inline YAML, run over the same scenes and reported side by "

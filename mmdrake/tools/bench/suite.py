@@ -175,12 +175,14 @@ def make_tasks(seeds, ks, families, variants: dict[str, dict]) -> list[SceneTask
 
 
 def _canonical(t: SceneTask) -> tuple:
-    """K = 0 scenes are the same in every family."""
-    return (t.variant, t.family if t.k else "*", t.k, t.seed)
+    """K = 0 scenes are the same in every family without fixed structure."""
+    shared = not t.k and t.family not in scenes.STRUCTURED_FAMILIES
+    return (t.variant, "*" if shared else t.family, t.k, t.seed)
 
 
 def _dedupe(tasks: list[SceneTask]) -> list[SceneTask]:
-    """The tasks with K = 0 kept once per seed and variant (the first family's)."""
+    """The tasks with K = 0 kept once per seed and variant (the first family's),
+    but for the families with fixed structure."""
     unique: dict[tuple, SceneTask] = {}
     for t in tasks:
         unique.setdefault(_canonical(t), t)

@@ -1,0 +1,149 @@
+"""Feasibility of a goal: a collision-free final pose that puts the gripper tip on it.
+
+Whether a goal can be reached at all is a check, not a height rule: Drake's
+InverseKinematics over the whole chain, the base's position free (inside the
+room), the joints within their limits, the tip on the goal, and every pair of
+collision shapes SceneGraph queries (the robot against the obstacles, and the
+robot's own pairs of `robot.SELF_PAIRS`) at least `clearance` apart. The problem is
+non-convex: several initial guesses, seeded, are tried in turn (the base around the
+goal, the first one on the start's side, the arm pointed at the goal). A solver's
+answer is kept only if SceneGraph's signed distances and the tip's forward
+kinematics confirm it, so a pose returned is collision-free; None says no guess led
+to one (a necessary condition fails for certain only when no pose exists).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from pydrake.multibody.inverse_kinematics import InverseKinematics
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.solvers import Solve
+from pydrake.systems.framework import DiagramBuilder
+
+from mmdrake.core.robot import BASE_RADIUS, RobotModel, add_robot, horizontal_reach
+from mmdrake.sim import config as sc
+from mmdrake.sim.world import add_obstacles, self_pair_filter
+
+CLEARANCE = 0.005     # m, the least distance between any two shapes the pose keeps
+TOLERANCE = 0.003     # m, the tip within this of the goal, along each axis
+TRIES = 6             # initial guesses
+INFLUENCE = 0.05      # m, pairs farther than clearance + this are not constrained
+
+
+class ReachProblem:
+    """The robot and the obstacles in a diagram of their own, for collision-free
+    inverse kinematics and for checking poses with SceneGraph's distances."""
+
+    def __init__(self, obstacles: Sequence[sc.Obstacle], room=(8.0, 8.0)):
+        builder = DiagramBuilder()
+        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
+        instance = add_robot(plant)
+        add_obstacles(plant, obstacles)
+        plant.Finalize()
+        self.robot = RobotModel(plant, instance)
+        geometries = self.robot.collision_geometries(scene_graph.model_inspector())
+        scene_graph.collision_filter_manager().Apply(self_pair_filter(geometries))
+        self.plant, self.scene_graph = plant, scene_graph
+        self.diagram = builder.Build()
+        self.context = self.diagram.CreateDefaultContext()
+        self.plant_context = plant.GetMyMutableContextFromRoot(self.context)
+        self._sg_context = scene_graph.GetMyContextFromRoot(self.context)
+        self.room = (float(room[0]), float(room[1]))
+
+    def min_distance(self, q) -> float:
+        """The least signed distance (m) over the queried pairs at positions q
+        (inf when no pair is within 1 m)."""
+        self.plant.SetPositions(self.plant_context, np.asarray(q, dtype=float))
+        query = self.scene_graph.get_query_output_port().Eval(self._sg_context)
+        pairs = query.ComputeSignedDistancePairwiseClosestPoints(1.0)
+        return min((p.distance for p in pairs), default=math.inf)
+
+    def tip(self, q) -> np.ndarray:
+        """The gripper tip's position (world frame) at positions q."""
+        self.plant.SetPositions(self.plant_context, np.asarray(q, dtype=float))
+        return self.robot.tip_frame.CalcPoseInWorld(self.plant_context).translation()
+
+    def guesses(self, goal, start=None, tries: int = TRIES, seed: int = 0):
+        """`tries` initial guesses (positions), seeded: the base on a ring round the
+        goal within the arm's reach, the first toward `start` (x, y) when given, the
+        rest spread round; the waist pointed at the goal, the arm's bends drawn."""
+        rng = np.random.default_rng(seed)
+        goal = np.asarray(goal, dtype=float)
+        first = (math.atan2(start[1] - goal[1], start[0] - goal[0]) if start is not None
+                 else float(rng.uniform(-math.pi, math.pi)))
+        reach = horizontal_reach(goal[2])
+        idx = self.robot.q_index
+        out = []
+        for i in range(tries):
+            bearing = first + 2 * math.pi * i / tries
+            if i:
+                bearing += float(rng.uniform(-0.4, 0.4))
+            near = min(BASE_RADIUS + 0.12, reach)
+            r = float(rng.uniform(near, max(reach - 0.03, near)))
+            q = self.robot.default_positions()
+            q[idx["base_x"]] = goal[0] + r * math.cos(bearing)
+            q[idx["base_y"]] = goal[1] + r * math.sin(bearing)
+            q[idx["waist"]] = math.remainder(bearing + math.pi, 2 * math.pi)
+            q[idx["shoulder"]] = float(rng.uniform(0.4, 1.5))
+            q[idx["elbow"]] = float(rng.uniform(0.0, 1.2))
+            q[idx["wrist_tilt"]] = float(rng.uniform(0.0, 1.0))
+            out.append(q)
+        return out
+
+    def _program(self, goal, clearance: float, tolerance: float):
+        ik = InverseKinematics(self.plant, self.plant_context, with_joint_limits=True)
+        q = ik.q()
+        idx = self.robot.q_index
+        prog = ik.get_mutable_prog()
+        for name, side in (("base_x", self.room[0]), ("base_y", self.room[1])):
+            prog.AddBoundingBoxConstraint(BASE_RADIUS, side - BASE_RADIUS, q[idx[name]])
+        prog.AddBoundingBoxConstraint(0.0, 0.0, q[idx["steer"]])
+        ik.AddPositionConstraint(self.robot.tip_frame, np.zeros(3),
+                                 self.plant.world_frame(), goal - tolerance,
+                                 goal + tolerance)
+        ik.AddMinimumDistanceLowerBoundConstraint(clearance, INFLUENCE)
+        return ik, prog
+
+    def accepts(self, q, goal, clearance: float = CLEARANCE,
+                tolerance: float = TOLERANCE) -> bool:
+        """Whether pose q is clear by `clearance` (SceneGraph, 1 mm slack) with the
+        tip on the goal (within `tolerance` + 1 mm along each axis)."""
+        near = np.all(np.abs(self.tip(q) - goal) <= tolerance + 1e-3)
+        return bool(near) and self.min_distance(q) >= clearance - 1e-3
+
+    def solve(self, goal, *, start=None, clearance: float = CLEARANCE,
+              tolerance: float = TOLERANCE, tries: int = TRIES,
+              seed: int = 0) -> np.ndarray | None:
+        """A collision-free final pose with the tip on `goal` (positions, the plant's
+        order, which is the simulation's), or None when no guess led to one."""
+        goal = np.asarray(goal, dtype=float).reshape(3)
+        ik, prog = self._program(goal, clearance, tolerance)
+        for guess in self.guesses(goal, start, tries, seed):
+            result = Solve(prog, guess)
+            if not result.is_success():
+                continue
+            q = result.GetSolution(ik.q())
+            if self.accepts(q, goal, clearance, tolerance):
+                return q
+        return None
+
+
+def final_configuration(obstacles: Sequence[sc.Obstacle], goal, *, room=(8.0, 8.0),
+                        start=None, clearance: float = CLEARANCE,
+                        tolerance: float = TOLERANCE, tries: int = TRIES,
+                        seed: int = 0) -> np.ndarray | None:
+    """A collision-free final pose (the plant's positions) that puts the gripper tip
+    on `goal` among `obstacles`, the base anywhere in the room; None when none of
+    `tries` seeded initial guesses leads to one. Deterministic."""
+    problem = ReachProblem(obstacles, room)
+    return problem.solve(goal, start=start, clearance=clearance, tolerance=tolerance,
+                         tries=tries, seed=seed)
+
+
+def scenario_final_configuration(s: sc.Scenario, **options) -> np.ndarray | None:
+    """`final_configuration` for a scenario's obstacles, goal, room and start."""
+    return final_configuration(s.obstacles, s.goal, room=s.room.size,
+                               start=(s.start.base_x, s.start.base_y), **options)
