@@ -76,3 +76,21 @@ def test_goals_below_the_contact_free_height_have_no_pose_and_the_height_rule_ag
         q = feasibility.final_configuration([], goal, start=(2.0, 2.0))
         assert (q is not None) is expected
         assert reachability.arm_reachable({"goal": goal}) is expected
+
+
+def test_the_run_report_says_whether_a_failed_goal_was_feasible():
+    from mmdrake.sim.loading import scenario_from_data
+    from mmdrake.sim.session import run_scenario, summary_line
+
+    goal = [4.0, 4.0, 0.7]
+    boards = [{"name": ob.name, "shape": {"__tag__": "Box", "size": ob.shape.size},
+               "position": ob.position} for ob in _closed_box(goal)]
+    s = scenario_from_data({"name": "boxed", "goal": goal, "obstacles": boards,
+                            "start": {"base_x": 1.5, "base_y": 1.5}, "duration": 0.5,
+                            "room": {"size": [8.0, 8.0]}}, source="boxed")
+    report = run_scenario(s).report
+    assert report["status"] != "reached" and report["goal_feasible"] is False
+    assert "the goal is unreachable" in summary_line(report)
+    s.obstacles = s.obstacles[1:]   # the front board off: a cubby
+    report = run_scenario(s).report
+    assert report["status"] != "reached" and report["goal_feasible"] is True

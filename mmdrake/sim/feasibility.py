@@ -6,7 +6,8 @@ room), the joints within their limits, the tip on the goal, and every pair of
 collision shapes SceneGraph queries (the robot against the obstacles, and the
 robot's own pairs of `robot.SELF_PAIRS`) at least `clearance` apart. The problem is
 non-convex: several initial guesses, seeded, are tried in turn (the base around the
-goal, the first one on the start's side, the arm pointed at the goal). A solver's
+goal, the arm pointed at the goal; of many drawn, the ones clearest of the
+obstacles, the start's side first among equals). A solver's
 answer is kept only if SceneGraph's signed distances and the tip's forward
 kinematics confirm it, so a pose returned is collision-free; None says no guess led
 to one (a necessary condition fails for certain only when no pose exists).
@@ -29,7 +30,8 @@ from mmdrake.sim.world import add_obstacles, self_pair_filter
 
 CLEARANCE = 0.005     # m, the least distance between any two shapes the pose keeps
 TOLERANCE = 0.003     # m, the tip within this of the goal, along each axis
-TRIES = 6             # initial guesses
+TRIES = 6             # initial guesses solved from
+CANDIDATES = 8        # guesses drawn per guess solved from (the clearest are kept)
 INFLUENCE = 0.05      # m, pairs farther than clearance + this are not constrained
 
 
@@ -93,6 +95,15 @@ class ReachProblem:
             out.append(q)
         return out
 
+    def ranked_guesses(self, goal, start=None, tries: int = TRIES, seed: int = 0):
+        """The `tries` clearest of CANDIDATES x `tries` guesses (by SceneGraph's
+        least distance at the guess, the drawing order breaking ties): in clutter
+        most guesses put the base in an obstacle."""
+        drawn = self.guesses(goal, start, CANDIDATES * tries, seed)
+        clear = [min(self.min_distance(q), 1.0) for q in drawn]
+        order = sorted(range(len(drawn)), key=lambda i: -clear[i])
+        return [drawn[i] for i in order[:tries]]
+
     def _program(self, goal, clearance: float, tolerance: float):
         ik = InverseKinematics(self.plant, self.plant_context, with_joint_limits=True)
         q = ik.q()
@@ -121,7 +132,7 @@ class ReachProblem:
         order, which is the simulation's), or None when no guess led to one."""
         goal = np.asarray(goal, dtype=float).reshape(3)
         ik, prog = self._program(goal, clearance, tolerance)
-        for guess in self.guesses(goal, start, tries, seed):
+        for guess in self.ranked_guesses(goal, start, tries, seed):
             result = Solve(prog, guess)
             if not result.is_success():
                 continue

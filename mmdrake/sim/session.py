@@ -14,7 +14,7 @@ from pydrake.systems.framework import EventStatus
 
 from mmdrake.core.robot import DRIVE_SPEED_LIMIT, RATES
 from mmdrake.sim import config as sc
-from mmdrake.sim import recording
+from mmdrake.sim import feasibility, recording
 from mmdrake.sim.builder import MobileManipulatorDiagram, build_diagram
 
 # The run monitor's `drive_speeds` stages, in order: what each drop between them is.
@@ -141,6 +141,13 @@ def drive_time_split(traj: dict, until: float, period: float) -> dict[str, float
     return out
 
 
+def goal_feasible(s: sc.Scenario, status: str) -> bool:
+    """Whether the goal can be reached at all: a reached run says so; otherwise a
+    collision-free final pose with the tip on the goal must exist
+    (`feasibility.scenario_final_configuration`)."""
+    return status == "reached" or feasibility.scenario_final_configuration(s) is not None
+
+
 def make_report(built: MobileManipulatorDiagram, status: str, traj: dict,
                 wall_time: float, pilot_events=()) -> dict:
     """The run report: status, time to goal, clearance, path, peak speeds."""
@@ -177,6 +184,7 @@ def make_report(built: MobileManipulatorDiagram, status: str, traj: dict,
         "min_self_clearance_between": [self_a, self_b] if self_a else None,
         "failure": built.monitor.failure if status == "stuck" else (
             "time limit reached" if status == "timeout" else None),
+        "goal_feasible": goal_feasible(s, status),
         "method": built.scenario.method,
         "pilot_events": [dataclasses.asdict(e) for e in pilot_events],
         "min_clearance_by_part": {k: float(v) for k, v in sorted(
@@ -208,4 +216,6 @@ def summary_line(report: dict) -> str:
             + (f", min clearance {clear:.3f} m" if clear is not None else
                ", no obstacles")
             + f", base path {report['base_path_length']:.2f} m"
-            + f", wall {report['wall_time']:.2f} s")
+            + f", wall {report['wall_time']:.2f} s"
+            + ("" if report["goal_feasible"] else
+               "; the goal is unreachable (no collision-free final pose)"))
