@@ -10,7 +10,8 @@ goal, the arm pointed at the goal; of many drawn, the ones clearest of the
 obstacles, the start's side first among equals). A solver's
 answer is kept only if SceneGraph's signed distances and the tip's forward
 kinematics confirm it, so a pose returned is collision-free; None says no guess led
-to one (a necessary condition fails for certain only when no pose exists).
+to one, and the goal is taken as unreachable (a local solver can miss a pose that
+exists: more tries make that rarer, never impossible).
 """
 
 from __future__ import annotations

@@ -70,6 +70,8 @@ from mmdrake.tools.reachability import (  # noqa: F401 - the suite's checks
     reachable,
 )
 
+_obstacles = obstacles_of  # the scene's obstacles as dataclasses (its older name)
+
 OPEN_FAMILIES = ("mixed", "spheres", "floor")  # the 8 m room
 CONFINED_FAMILIES = ("shelf", "doorway", "clutter")  # the 8 m room too
 FAMILIES = (*OPEN_FAMILIES, "warehouse", *CONFINED_FAMILIES)
