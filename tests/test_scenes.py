@@ -324,3 +324,12 @@ def test_confined_scenes_build_with_a_free_start(family):
         built = build_diagram(scenes.make_scene(seed, k, family))
         assert len(built.obstacle_names) == len(scenes.scene_data(seed, k,
                                                                   family)["obstacles"])
+
+
+def test_feasibility_counts_a_goal_reached_within_the_run_tolerance():
+    """Scene 1084 (K = 1): its goal lies just past where the tip can be put exactly
+    among the obstacle, but within the run's 2 cm of success: the IK check, a box
+    inside that sphere, counts it reachable, and the run reaches it."""
+    data = scenes.scene_data(1084, 1, "spheres")
+    assert scenes.reachable(data)
+    assert run_scenario(scenes.make_scene(1084, 1, "spheres")).status == "reached"

@@ -64,17 +64,24 @@ def final_pose(data: dict) -> np.ndarray | None:
     (`feasibility.final_configuration`, cached per scene)."""
     key = json.dumps({"goal": data["goal"], "obstacles": data["obstacles"],
                       "room": data["room"]["size"],
-                      "start": [data["start"]["base_x"], data["start"]["base_y"]]},
-                     sort_keys=True)
+                      "start": [data["start"]["base_x"], data["start"]["base_y"]],
+                      "tolerance": _tolerance(data)}, sort_keys=True)
     q = _final_pose(key)
     return None if q is None else np.array(q)
+
+
+def _tolerance(data: dict) -> float:
+    """The IK's tolerance along each axis: a box inside the run's sphere of success
+    (stop.goal_tolerance), so that a pose found is a goal the run counts reached."""
+    tolerance = data.get("stop", {}).get("goal_tolerance", sc.StopConfig().goal_tolerance)
+    return tolerance / math.sqrt(3.0)
 
 
 @functools.lru_cache(maxsize=512)
 def _final_pose(key: str) -> tuple | None:
     d = json.loads(key)
     q = feasibility.final_configuration(obstacles_of(d), d["goal"], room=d["room"],
-                                        start=d["start"])
+                                        start=d["start"], tolerance=d["tolerance"])
     return None if q is None else tuple(q.tolist())
 
 
