@@ -33,7 +33,7 @@ from mmdrake.core.robot import (
     fold_line_angle,
     horizontal_reach,
 )
-from mmdrake.pilot.navigator import BaseMap, Navigator, goal_region
+from mmdrake.pilot.navigator import BaseMap, Navigator, base_region, goal_region
 
 TIMED_MARGIN = 0.05  # m: the timed motion's clearance from the obstacles
 TIMED_HEIGHT = 1.2  # m: obstacles reaching below this count (the arm carried over the base)
@@ -114,17 +114,22 @@ class MotionSearch:
                  turn_rate: float = 1.0, step: float = 0.2, substeps: int = 4,
                  cell: float = 0.1, angle_bins: int = 24, turn_cost: float = 0.005,
                  max_expansions: int = 200000, weight: float = 1.0,
-                 near_cost: float = 0.0, navigator: Navigator | None = None):
+                 near_cost: float = 0.0, navigator: Navigator | None = None,
+                 base_target=None):
         v, w = DRIVE_SPEED_LIMIT, turn_rate * STEER_RATE_LIMIT
         self.weight, self.near_cost = float(weight), float(near_cost)
         self.map, self.margin, self.step, self.substeps = base_map, margin, step, substeps
         self.cell, self.angle_bins, self.turn_cost = cell, angle_bins, turn_cost
         self.max_expansions, self.dt, self.w, self.v = max_expansions, step / substeps, w, v
-        self.region = goal_region(base_map, goal, slack, waist_limit)
+        # The goal's reach, or with `base_target` (x, y, radius) the cells round it.
+        self.region = (goal_region(base_map, goal, slack, waist_limit)
+                       if base_target is None else
+                       base_region(base_map, base_target[:2], base_target[2]))
         if not self.region.any():
             self.region = goal_region(base_map, goal)
-        self._navigator = navigator or Navigator(base_map, goal, penalty=0.0, slack=slack,
-                                                 waist_limit=waist_limit, deferred=True)
+        self._navigator = navigator or Navigator(
+            base_map, goal, penalty=0.0, slack=slack, waist_limit=waist_limit,
+            deferred=True, target=None if base_target is None else self.region)
         self.actions = [(a * v, b * w) for a in (1.0, 0.5, 0.0, -0.5, -1.0)
                         for b in (-1.0, 0.0, 1.0) if (a, b) != (0.0, 0.0)]
         self.start = tuple(float(c) for c in start)
@@ -293,12 +298,13 @@ def timed_slack(goal_height: float) -> float:
     return TIMED_SLACK + (TIMED_LOW_SLACK - TIMED_SLACK) * min(max(low, 0.0), 1.0)
 
 
-def plan_to_reach(obstacles, room_size: float, goal, start, waist_limit: float
-                  ) -> ReachPlan:
+def plan_to_reach(obstacles, room_size: float, goal, start, waist_limit: float,
+                  base_target=None) -> ReachPlan:
     """The pilot's timed motion from `start` (x, y, wheel angle) to the goal's reach
     on a room of `room_size` (m), with the TIMED_* constants: a search not yet run
-    (`ReachPlan.advance`; its `motion` once done)."""
-    return ReachPlan(obstacles, room_size, goal, start, waist_limit)
+    (`ReachPlan.advance`; its `motion` once done). With `base_target` (x, y, radius:
+    a final pose's base) it ends within the radius of (x, y) instead."""
+    return ReachPlan(obstacles, room_size, goal, start, waist_limit, base_target)
 
 
 class ReachPlan:
@@ -313,8 +319,10 @@ class ReachPlan:
     `advance(budget)` (units of work, MAP_CELLS cells of a window's map one unit)
     returns whether it is done, and `motion` is then the result (or None)."""
 
-    def __init__(self, obstacles, room_size: float, goal, start, waist_limit: float):
+    def __init__(self, obstacles, room_size: float, goal, start, waist_limit: float,
+                 base_target=None):
         self._obstacles, self._room = obstacles, float(room_size)
+        self._target = base_target
         self._goal, self._start = np.asarray(goal, dtype=float), tuple(start)
         self._waist, self._slack = waist_limit, timed_slack(goal[2])
         self.margin = WINDOW_MARGIN
@@ -334,7 +342,8 @@ class ReachPlan:
                             slack=self._slack, waist_limit=self._waist,
                             turn_rate=TIMED_TURN_RATE, weight=weight,
                             near_cost=0.0 if weight == 1.0 else NEAR_COST,
-                            max_expansions=expansions, navigator=navigator)
+                            max_expansions=expansions, navigator=navigator,
+                            base_target=self._target)
 
     def advance(self, budget: int | None = None) -> bool:
         left = math.inf if budget is None else budget
@@ -403,3 +412,4 @@ def track_command(motion: TimedMotion, i: int, x: float, y: float,
     left = -math.sin(heading) * ex + math.cos(heading) * ey
     error = fold_line_angle(states[j, 2] - math.atan(_TRACK_OFFSET_GAIN * left) - steer)
     return r + _TRACK_STEER_GAIN * error, u * max(math.cos(error), 0.0)
+

@@ -165,6 +165,13 @@ def goal_region(base_map: BaseMap, goal, slack: float = 0.0,
     return region
 
 
+def base_region(base_map: BaseMap, xy, radius: float) -> np.ndarray:
+    """Free cells within `radius` (m) of the base position `xy` (a final pose's)."""
+    dx = xy[0] - base_map.axis[:, None]
+    dy = xy[1] - base_map.axis_y[None, :]
+    return (base_map.clearance > 0) & (np.hypot(dx, dy) <= radius)
+
+
 class CostToGo:
     """The cost-to-go to the `target` cells of a grid over its cells of finite
     `step_cost`: a step to one of the 8 neighbours costs its length (`cell` or its
@@ -249,12 +256,15 @@ class Navigator:
 
     def __init__(self, base_map: BaseMap, goal, *, comfort: float = 0.2,
                  penalty: float = 4.0, slack: float = 0.1,
-                 waist_limit: float = math.pi, only_from=None, deferred: bool = False):
+                 waist_limit: float = math.pi, only_from=None, deferred: bool = False,
+                 target: np.ndarray | None = None):
+        """`target`, when given, is the region (cells) in place of the goal's."""
         self.map = base_map
         c = base_map.clearance
         step_cost = 1.0 + penalty * np.clip((comfort - c) / comfort, 0.0, 1.0)
         step_cost[~(c > 0)] = np.inf
-        target = goal_region(base_map, goal, slack, waist_limit)
+        if target is None:
+            target = goal_region(base_map, goal, slack, waist_limit)
         if not target.any():
             target = goal_region(base_map, goal)
         self._search = CostToGo(step_cost, target, base_map.cell)

@@ -23,6 +23,8 @@ is what each stage does to the schemas. The rules:
 - PLANNING: the base held while the search goes on, PLAN_BUDGET units of work a
   check (counted, not timed: the same run every time); then TIMED, or NOMINAL
   without a motion or after PLAN_PATIENCE.
+- With a final pose (a confined goal, `final_pose`): the timed motion ends at
+  the pose's approach, then CONFIGURE, INSERT and REACH (`final_pose`).
 - ESCAPING: back to NOMINAL once progress resumes; after FOLLOW_AFTER, boundary
   following; FOLLOWING: back to NOMINAL once progress resumes. Either gives up
   (FAILED) once the escapes have been on for `give_up_after` in all.
@@ -35,16 +37,23 @@ import math
 
 import numpy as np
 
+from mmdrake.pilot.final_pose import (
+    FINAL_POSE_SETTINGS,
+    FINAL_POSE_STAGES,
+    configure_start,
+)
 from mmdrake.pilot.motion_plan import nearest_state
 from mmdrake.pilot.state import (
     PLAN_BUDGET,
-    PilotEvent,
     PilotState,
     Plans,
     Reading,
     Rules,
     Stage,
+    Transition,
+    passed,
 )
+from mmdrake.pilot.state import transition_to as _to
 
 FINAL_RANGE = 0.25  # m: a stall nearer the goal than this starts the final approach
 FINAL_REPULSION = 0.1  # (factor): the repulsive fields' scale in the final approach
@@ -62,9 +71,6 @@ FOLLOW_GOAL_SCALE = 0.3  # (factor): the goal's pull while following the boundar
 FOLLOW_CIRCULATION = 3.0  # (factor): the circulation while following the boundary
 PLAN_PATIENCE = 3.0  # s: the base held this long at most while the timed motion is searched
 
-Transition = tuple[PilotState, tuple[PilotEvent, ...]]
-
-
 @dataclasses.dataclass(frozen=True)
 class SchemaSettings:
     """What a stage does to the schemas: the pilot's outputs of the same names
@@ -77,13 +83,17 @@ class SchemaSettings:
     repulsion_scale: float = 1.0
     unwind: float = 0.0
     waypoint_gain: float = 0.0
+    configuration_gain: float = 0.0
 
 
-def schema_settings(stage: Stage) -> SchemaSettings:
+def schema_settings(stage: Stage, final: bool = False) -> SchemaSettings:
     """Noise and avoid-past while escaping; avoid-past, the goal's pull cut and
     the circulation raised while following the boundary (a reactive bug
     algorithm); the waypoint's pull and the goal's cut on a route; the repulsive
-    fields scaled in the final approach; the waist's unwinding switched on."""
+    fields scaled in the final approach; the waist's unwinding switched on; with a
+    final pose (`final`), the timed motion and the stages of `final_pose`'s."""
+    if final and stage == Stage.TIMED:
+        return SchemaSettings(**FINAL_POSE_SETTINGS[Stage.TIMED])
     if stage == Stage.ESCAPING:
         return SchemaSettings(noise_gain=ESCAPE_NOISE, avoid_past_gain=ESCAPE_AVOID_PAST)
     if stage == Stage.FOLLOWING:
@@ -96,13 +106,9 @@ def schema_settings(stage: Stage) -> SchemaSettings:
         return SchemaSettings(repulsion_scale=FINAL_REPULSION)
     if stage == Stage.UNWIND:
         return SchemaSettings(unwind=1.0)
+    if stage in FINAL_POSE_SETTINGS:
+        return SchemaSettings(**FINAL_POSE_SETTINGS[stage])
     return SchemaSettings()
-
-
-def passed(elapsed: float, span: float) -> bool:
-    """elapsed >= span, for times that are sums and multiples of the check period
-    in floating point (1.5 s can come out as 1.4999999999999)."""
-    return elapsed >= span - 1e-9
 
 
 def aim(state: PilotState, t: float, period: float) -> tuple[float, float]:
@@ -132,10 +138,6 @@ def step(state: PilotState, reading: Reading, rules: Rules, plans: Plans) -> Tra
 def _check(r: Reading, rules: Rules) -> int:
     """The check's number: 0 at the start."""
     return round(r.time / rules.check_period)
-
-
-def _to(state: PilotState, t: float, action: str, reason: str, **changes) -> Transition:
-    return dataclasses.replace(state, **changes), (PilotEvent(float(t), action, reason),)
 
 
 def _stalled(s: PilotState, r: Reading, rules: Rules) -> bool:
@@ -209,6 +211,8 @@ def _start_route(s: PilotState, r: Reading, rules: Rules, plans: Plans
                    f"most {PLAN_PATIENCE:.1f} s)", stage=Stage.PLANNING, route_time=t)
     if t == 0.0 and (to := _timed_start(s, t, plans, "planned before the start")):
         return to
+    if t == 0.0 and plans.final is not None:
+        return configure_start(s, r, "the base at its final pose's approach")
     return _navigator_route(s, r, rules, plans)
 
 
@@ -282,6 +286,10 @@ def _timed(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:
     i = nearest_state(plans.motion, s.index, bx, by)
     s = dataclasses.replace(s, index=i)
     remaining = plans.arc[-1] - plans.arc[i]
+    if plans.final is not None and (r.approach_offset <= plans.final.radius
+                                    or i >= len(plans.arc) - 1):
+        return configure_start(s, r, "the timed motion brought the base to the final "
+                               "pose's approach")
     if (math.hypot(plans.goal[0] - bx, plans.goal[1] - by) <= plans.reach
             or i >= len(plans.arc) - 1):
         return _to(s, t, "route done", "the timed motion brought the base within the "
@@ -289,6 +297,9 @@ def _timed(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:
                    best_time=t)
     if remaining < s.route_best - ROUTE_PROGRESS:
         s = dataclasses.replace(s, route_best=float(remaining), route_time=t)
+    if _route_stalled(s, r, rules) and plans.final is not None:
+        return configure_start(s, r, f"no progress along the timed motion for "
+                               f"{rules.patience:.1f} s, {remaining:.2f} m short")
     if _route_stalled(s, r, rules):
         return _to(s, t, "route stalled", f"no progress along the timed motion, nor of "
                    f"the end effector toward the goal, for {rules.patience:.1f} s: the "
@@ -305,10 +316,15 @@ def _planning(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transiti
     if plans.planning_at(_check(r, rules)):
         if not passed(t - s.route_time, PLAN_PATIENCE):
             return s, ()
+        if plans.final is not None:
+            return configure_start(s, r, f"no timed motion found in "
+                                   f"{PLAN_PATIENCE:.1f} s")
         return _to(s, t, "planning stopped", f"no timed motion found in "
                    f"{PLAN_PATIENCE:.1f} s: the schemas drive the base",
                    stage=Stage.NOMINAL, best=math.inf, best_time=t)
     to = _timed_start(s, t, plans, f"planned in {t - s.route_time:.1f} s after the start")
+    if to is None and plans.final is not None:
+        return configure_start(s, r, "no timed motion to the final pose's approach")
     return to or _to(s, t, "planning done", "no timed motion to the goal's reach: the "
                      "schemas drive the base", stage=Stage.NOMINAL, best=math.inf,
                      best_time=t)
@@ -352,4 +368,5 @@ def _following(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transit
 
 _BY_STAGE = {Stage.NOMINAL: _nominal, Stage.FINAL: _final, Stage.UNWIND: _unwind,
              Stage.ROUTE: _route, Stage.TIMED: _timed, Stage.ESCAPING: _escaping,
-             Stage.FOLLOWING: _following, Stage.PLANNING: _planning}
+             Stage.FOLLOWING: _following, Stage.PLANNING: _planning,
+             **FINAL_POSE_STAGES}

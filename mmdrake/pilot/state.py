@@ -29,6 +29,9 @@ class Stage(enum.IntEnum):
     UNWIND = 6  # the waist turning the long way round
     TIMED = 7  # the base driven along the timed motion planned before the start
     PLANNING = 8  # the base held while the timed motion's search goes on, a budget a check
+    CONFIGURE = 9  # the arm pulled to the final pose's joints, the base at the approach
+    INSERT = 10  # the base driven straight from the approach to the final pose's place
+    REACH = 11  # the goal's pull back on from the final pose, the base held
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,6 +76,21 @@ _FIELDS = dataclasses.fields(PilotState)
 _CASTS = {"Stage": lambda v: Stage(int(v)), "int": int, "float": float}
 
 
+Transition = tuple[PilotState, tuple[PilotEvent, ...]]
+
+
+def transition_to(state: PilotState, t: float, action: str, reason: str,
+                  **changes) -> Transition:
+    """The state with `changes`, and the event of the change at time t."""
+    return dataclasses.replace(state, **changes), (PilotEvent(float(t), action, reason),)
+
+
+def passed(elapsed: float, span: float) -> bool:
+    """elapsed >= span, for times that are sums and multiples of the check period
+    in floating point (1.5 s can come out as 1.4999999999999)."""
+    return elapsed >= span - 1e-9
+
+
 @dataclasses.dataclass(frozen=True)
 class Reading:
     """What the pilot reads at a check."""
@@ -82,6 +100,9 @@ class Reading:
     base: tuple[float, float]  # m: the base's position
     waist: float  # rad: the waist's angle
     detour: float  # schemas.waist_detour: +-1 when the goal's bearing is past the limit
+    configuration_error: float = 0.0  # rad: the arm's distance to the final pose's joints
+    approach_offset: float = 0.0  # m: the base's distance to the final pose's approach
+    final_offset: float = 0.0  # m: the base's distance to the final pose's base
 
 
 @dataclasses.dataclass(frozen=True)
@@ -99,6 +120,19 @@ class Rules:
     check_period: float = 0.1  # s
 
 
+@dataclasses.dataclass(frozen=True)
+class FinalPose:
+    """A collision-free final pose for a confined goal (inverse kinematics before
+    the run): where the base stands and the arm joints' angles (ARM_JOINTS order),
+    and the approach: the base's place from which driving it straight to `base`,
+    the arm in the pose, sweeps only clear poses (checked before the run)."""
+
+    base: tuple[float, float]  # m
+    arm: tuple[float, ...]  # rad
+    approach: tuple[float, float]  # m: the base's place before the arm goes in
+    radius: float = 0.15  # m: the timed motion ends this near the approach
+
+
 PRESTART_PLAN = 10000  # (units of work): the timed motion's search before the start
 PRESTART_NAV = 100000  # (cells): the navigator's cost-to-go relaxed before the start
 PLAN_BUDGET = 30  # (units of work): the timed motion's search at each check
@@ -107,7 +141,8 @@ NAV_BUDGET = 8000  # (cells): the navigator's cost-to-go relaxed at each check
 
 class Plans:
     """The routes the pilot can hand out for a goal: the timed motion (or None),
-    and the navigator (`navigator`: its factory, or None).
+    and the navigator (`navigator`: its factory, or None); `final`, the final pose
+    of a confined goal (or None).
 
     `search` is the timed motion's search when it was not done before the start
     (an object with `advance(budget)`, `done` and `motion`, as
@@ -121,9 +156,10 @@ class Plans:
 
     def __init__(self, goal, motion: TimedMotion | None = None,
                  navigator: Callable[[], Navigator | None] | None = None,
-                 search=None):
+                 search=None, final: FinalPose | None = None):
         self.goal = np.asarray(goal, dtype=float)
         self.search = search
+        self.final = final
         self._set_motion(motion)
         # The timed motion ends within the arm's reach of the goal, less the slack.
         self.reach = horizontal_reach(self.goal[2]) - timed_slack(self.goal[2])

@@ -21,16 +21,27 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 
+import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from mmdrake.core.robot import RobotModel, arm_reach
+from mmdrake.core.robot import DRIVE_SPEED_LIMIT, RobotModel, arm_reach
 from mmdrake.extensions.unwind import waist_detour
+from mmdrake.pilot.commanded_base import hold_command
 from mmdrake.pilot.config import PilotConfig
+from mmdrake.pilot.final_pose import INSERT_SPEED, place
 from mmdrake.pilot.motion_plan import TimedMotion, nearest_state, track_command
 from mmdrake.pilot.navigator import Navigator
 from mmdrake.pilot.stages import ROUTE_LOOKAHEAD, aim, schema_settings, step
-from mmdrake.pilot.state import PilotEvent, PilotState, Plans, Reading, Rules, Stage
+from mmdrake.pilot.state import (
+    FinalPose,
+    PilotEvent,
+    PilotState,
+    Plans,
+    Reading,
+    Rules,
+    Stage,
+)
 
 _SETTINGS = ("noise_gain", "avoid_past_gain", "goal_scale", "circulation_scale",
              "repulsion_scale", "unwind")
@@ -57,6 +68,8 @@ class Pilot(LeafSystem):
         - base_command
         - failed
         - events
+        - configuration
+        - configuration_gain
 
     Inputs: `goal_distance` (1), the end effector's distance to the goal, and
     `position` (nq). Outputs of size 1, set by the stage (`stages.schema_settings`):
@@ -72,6 +85,11 @@ class Pilot(LeafSystem):
     `base_command` (3): steering rate, drive speed and 1 while the timed motion is
     driven, (0, 0, 1) while it is planned, else zeros. `failed` (1): 1 once the
     pilot has given up. `events` (abstract): the tuple of PilotEvents so far.
+    `configuration` (5): the final pose's arm joints (`final`, a state.FinalPose,
+    or zeros without one) for the move-to-configuration schema's `target`;
+    `configuration_gain` (1): its gain scale, set by the stage. In stages CONFIGURE
+    to REACH `base_command` holds the base at its place (`final_pose.place`,
+    `commanded_base.hold_command`).
 
     State: the PilotState as a discrete vector, updated at every check; the events
     as abstract state, starting from `initial_events` (decided before the run),
@@ -84,6 +102,7 @@ class Pilot(LeafSystem):
                  navigator: Callable[[], Navigator | None] | None = None,
                  motion_plan: Callable[[], TimedMotion | None] | None = None,
                  initial_events: Sequence[PilotEvent] = (),
+                 final: FinalPose | None = None,
                  waist_margin: float = 0.35, progress: float = 0.01,
                  check_period: float = 0.1, resume_progress: float = 0.25):
         """`config` has the four user fields (a PilotConfig, or any object with
@@ -108,7 +127,10 @@ class Pilot(LeafSystem):
             check_period=float(check_period))
         plan = motion_plan() if config.plan_first and motion_plan is not None else None
         search = plan if hasattr(plan, "advance") else None
-        self._plans = Plans(goal, None if search else plan, navigator, search=search)
+        self._plans = Plans(goal, None if search else plan, navigator, search=search,
+                            final=final)
+        self._final = final
+        self._i_arm = robot.arm_q
         self._plans.prepare()
         self._state = self.DeclareDiscreteState(PilotState().to_vector())
         self._events = self.DeclareAbstractState(AbstractValue.Make(tuple(initial_events)))
@@ -128,6 +150,14 @@ class Pilot(LeafSystem):
                                      self._calc_base_command,
                                      {self.xd_ticket(), self._position_port.ticket()})
         self.DeclareVectorOutputPort("failed", BasicVector(1), self._calc_failed,
+                                     {self.xd_ticket()})
+        self.DeclareVectorOutputPort(
+            "configuration", BasicVector(len(robot.arm_q)),
+            lambda context, output: output.SetFromVector(
+                final.arm if final is not None else [0.0] * len(robot.arm_q)),
+            {self.nothing_ticket()})
+        self.DeclareVectorOutputPort("configuration_gain", BasicVector(1),
+                                     self._setting("configuration_gain"),
                                      {self.xd_ticket()})
         self.DeclareAbstractOutputPort(
             "events", lambda: AbstractValue.Make(()),
@@ -159,10 +189,17 @@ class Pilot(LeafSystem):
         dx, dy = self._plans.goal[:2] - q[self._i_xy]
         detour = waist_detour(q[self._i_waist], math.atan2(dy, dx), self._waist_limit,
                               reach=arm_reach(*q[self._i_bend]))
+        error = offset = approach = 0.0
+        if self._final is not None:
+            error = float(np.linalg.norm(np.asarray(self._final.arm) - q[self._i_arm]))
+            offset = math.hypot(self._final.base[0] - bx, self._final.base[1] - by)
+            approach = math.hypot(self._final.approach[0] - bx,
+                                  self._final.approach[1] - by)
         return Reading(time=context.get_time(),
                        goal_distance=float(self._distance_port.Eval(context)[0]),
                        base=(float(bx), float(by)), waist=float(q[self._i_waist]),
-                       detour=detour)
+                       detour=detour, configuration_error=error, final_offset=offset,
+                       approach_offset=approach)
 
     def _transition(self, context):
         return step(self.state(context), self._reading(context), self._rules,
@@ -180,13 +217,16 @@ class Pilot(LeafSystem):
 
     def _setting(self, name: str):
         """The calc of the output `name`, one of the stage's SchemaSettings."""
+        final = self._final is not None
+
         def calc(context, output):
-            output.SetAtIndex(0, getattr(schema_settings(self._stage(context)), name))
+            output.SetAtIndex(0, getattr(schema_settings(self._stage(context), final),
+                                         name))
         return calc
 
     def _calc_waypoint(self, context, output):
         # Off a route (gain 0) the schema reads nothing else: no state to build.
-        gain = schema_settings(self._stage(context)).waypoint_gain
+        gain = schema_settings(self._stage(context), self._final is not None).waypoint_gain
         if gain == 0.0:
             output.SetFromVector([0.0, 0.0, 0.0])
             return
@@ -206,6 +246,14 @@ class Pilot(LeafSystem):
         """`motion_plan.track_command` at the timed motion's state nearest the base
         while it is driven, zero rates while it is planned, else zeros."""
         stage = self._stage(context)
+        held = place(stage, self._plans) if self._final is not None else None
+        if held is not None:
+            q = self._position_port.Eval(context)
+            bx, by = q[self._i_xy]
+            top = INSERT_SPEED if stage == Stage.INSERT else DRIVE_SPEED_LIMIT
+            output.SetFromVector([*hold_command(held, bx, by, q[self._i_steer], top),
+                                  1.0])
+            return
         if stage == Stage.PLANNING:  # the base held
             output.SetFromVector([0.0, 0.0, 1.0])
             return

@@ -34,6 +34,8 @@ TOLERANCE = 0.003     # m, the tip within this of the goal, along each axis
 TRIES = 6             # initial guesses solved from
 CANDIDATES = 8        # guesses drawn per guess solved from (the clearest are kept)
 INFLUENCE = 0.05      # m, pairs farther than clearance + this are not constrained
+APPROACH_DISTANCE = 0.35  # m, how far back a final pose's approach is
+APPROACH_STEP = 0.02  # m, the poses checked on the way back, this far apart
 
 
 class ReachProblem:
@@ -141,6 +143,38 @@ class ReachProblem:
             if self.accepts(q, goal, clearance, tolerance):
                 return q
         return None
+
+
+    def approach(self, q, directions, distance: float = APPROACH_DISTANCE,
+                 clearance: float = CLEARANCE) -> tuple[float, float]:
+        """Where the base of pose q can start from to drive straight to its place
+        with the arm held in the pose: `distance` (m) back along the first of the
+        (x, y) `directions` whose every pose on the way, APPROACH_STEP apart, is
+        clear by `clearance` and in the room; with none, the longest clear way
+        back (the place itself when every direction is blocked at once)."""
+        idx = self.robot.q_index
+        base = np.array([q[idx["base_x"]], q[idx["base_y"]]], dtype=float)
+        lo, hi = BASE_RADIUS, np.array(self.room) - BASE_RADIUS
+        best, best_d = base, 0.0
+        steps = max(int(math.ceil(distance / APPROACH_STEP)), 1)
+        for direction in directions:
+            u = np.asarray(direction, dtype=float)
+            u = u / np.linalg.norm(u)
+            clear_d = 0.0
+            for k in range(1, steps + 1):
+                d = distance * k / steps
+                p = base + d * u
+                moved = np.array(q, dtype=float)
+                moved[idx["base_x"]], moved[idx["base_y"]] = p
+                if np.any(p < lo) or np.any(p > hi) or \
+                        self.min_distance(moved) < clearance:
+                    break
+                clear_d = d
+            if clear_d > best_d:
+                best, best_d = base + clear_d * u, clear_d
+            if clear_d >= distance - 1e-9:
+                break
+        return float(best[0]), float(best[1])
 
 
 def final_configuration(obstacles: Sequence[sc.Obstacle], goal, *, room=(8.0, 8.0),

@@ -26,19 +26,25 @@ from mmdrake.extensions.circulation import Circulation
 from mmdrake.extensions.force_steering import ForceSteering, Sliding
 from mmdrake.extensions.joint_limits import MARGIN as JOINT_LIMIT_MARGIN
 from mmdrake.extensions.joint_limits import AvoidJointLimits
+from mmdrake.extensions.move_to_configuration import MoveToConfiguration, arm_target
 from mmdrake.extensions.standoff import Standoff
 from mmdrake.extensions.unwind import Unwind
 from mmdrake.extensions.velocity_damper import OBSTACLE_MARGIN, VelocityDamper
 from mmdrake.pilot.commanded_base import CommandedBase
+from mmdrake.pilot.confinement import approach_directions, is_confined
 from mmdrake.pilot.damping_choice import choose_damping
+from mmdrake.pilot.final_pose import CONFIGURE_GAIN
 from mmdrake.pilot.motion_plan import plan_to_reach
 from mmdrake.pilot.move_to_waypoint import MoveToWaypoint
 from mmdrake.pilot.navigator import route_navigator
-from mmdrake.pilot.state import PilotEvent
+from mmdrake.pilot.state import FinalPose, PilotEvent
 from mmdrake.pilot.supervisor import Pilot
 from mmdrake.sim import config as sc
 from mmdrake.sim.dynamics import DynamicRobot
+from mmdrake.sim.feasibility import ReachProblem
 from mmdrake.sim.world import World
+
+FINAL_CLEARANCE = 0.03  # m: the final pose's clearance from every shape (the damper's room)
 
 
 def damping_functions(config: sc.DampingConfig) -> dict[str, PiecewiseLinear]:
@@ -181,16 +187,25 @@ class Wiring:
         waist = robot.q_upper[robot.q_index["waist"]] - JOINT_LIMIT_MARGIN
         room = max(s.room.size)
         start = (s.start.base_x, s.start.base_y, s.start.steer)
+        final = self.final_pose()
+        target = None if final is None else (*final.base, final.radius)
         pilot = self.add(Pilot(
             s.pilot, robot, s.goal, progress=s.stop.stuck_progress,
             navigator=lambda: route_navigator(s.obstacles, room, s.goal, waist),
-            motion_plan=lambda: plan_to_reach(s.obstacles, room, s.goal, start, waist),
-            initial_events=tuple(self.pilot_events), waist_margin=JOINT_LIMIT_MARGIN),
+            motion_plan=lambda: plan_to_reach(s.obstacles, room, s.goal, start, waist,
+                                              base_target=target),
+            initial_events=tuple(self.pilot_events), waist_margin=JOINT_LIMIT_MARGIN,
+            final=final),
             "pilot", goal_distance=self.out("move_to_goal", "goal_distance"),
             position=self.position)
         steer = s.controller.move_to_goal.steer_gain
         self.add_schema(MoveToWaypoint(robot, steer_gain=steer), "move_to_waypoint",
                         position=self.position, waypoint=pilot.GetOutputPort("waypoint"))
+        if final is not None:
+            self.add_schema(MoveToConfiguration(robot, gain=CONFIGURE_GAIN),
+                            "move_to_configuration", position=self.position,
+                            target=pilot.GetOutputPort("configuration"),
+                            gain_scale=pilot.GetOutputPort("configuration_gain"))
         for output, name, port in (
                 ("noise_gain", "noise", "extra_gain"),
                 ("avoid_past_gain", "avoid_past", "extra_gain"),
@@ -205,6 +220,35 @@ class Wiring:
             if name in self.systems:
                 self.builder.Connect(pilot.GetOutputPort(output),
                                      self.systems[name].GetInputPort(port))
+
+    def final_pose(self) -> FinalPose | None:
+        """For a confined goal (`confinement.is_confined`, decided once: the
+        obstacles are static), a collision-free final pose by inverse kinematics
+        (`feasibility.ReachProblem`), solved here, before the run; else None."""
+        s = self.s
+        if not self.pilot_on or not is_confined(
+                s.obstacles, s.goal, s.controller.avoid_obstacles.influence):
+            return None
+        problem = ReachProblem(s.obstacles, s.room.size)
+        q = problem.solve(s.goal, start=(s.start.base_x, s.start.base_y),
+                          clearance=FINAL_CLEARANCE)
+        if q is None:
+            self.pilot_events.append(PilotEvent(0.0, "no final pose", "the goal is "
+                                                "confined; inverse kinematics found no "
+                                                "collision-free pose"))
+            return None
+        idx = self.robot.q_index
+        base = (float(q[idx["base_x"]]), float(q[idx["base_y"]]))
+        approach = problem.approach(q, approach_directions(
+            s.obstacles, s.goal, s.controller.avoid_obstacles.influence, base),
+            clearance=FINAL_CLEARANCE / 2)
+        self.pilot_events.append(PilotEvent(
+            0.0, "final pose", f"the goal is confined (obstacles in range on several "
+            f"sides): a collision-free pose by inverse kinematics, the base at "
+            f"({base[0]:.2f}, {base[1]:.2f}), its approach from ({approach[0]:.2f}, "
+            f"{approach[1]:.2f})"))
+        return FinalPose(base, tuple(float(v) for v in arm_target(self.robot, q)),
+                         approach)
 
     def add_move_robot(self):
         """MoveRobot sums the schemas' pseudo-wrenches into rates (eqs. 1-3)."""

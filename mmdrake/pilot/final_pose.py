@@ -1,0 +1,113 @@
+"""The pilot's final pose for a confined goal (beyond the paper; paper 6: the
+planner configures the reactive layer).
+
+Where obstacles surround the goal (`confinement`), the pilot gets, before the
+run, a collision-free final pose by inverse kinematics (`state.FinalPose`) and an
+approach: a place for the base in front of it from which the base, driven
+straight to the pose's place with the arm in the pose, sweeps only poses checked
+clear. Its stages, each a pure transition as `stages.step`'s:
+
+- TIMED (the timed motion to the approach): the arm pulled to the pose's joints
+  (move-to-configuration), the goal's pull off.
+- CONFIGURE: the base held at the approach while the arm gets there, the
+  repulsive fields scaled down; INSERT once the arm is within CONFIGURE_DONE
+  and the base at its place, or when the arm makes no progress for `patience`.
+- INSERT: the base driven straight to the pose's place, the arm held in the pose:
+  the tip goes in along the corridor the checked poses prove clear. REACH at the
+  place, or when the base makes no progress for `patience`.
+- REACH: the goal's pull back on for the last centimetres, the base held;
+  stalled, the final approach (stage FINAL, the base handed back to the schemas).
+
+The velocity damper bounds every approach as always: the scaled fields do not
+let anything touch.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from mmdrake.pilot.state import (
+    PilotState,
+    Plans,
+    Reading,
+    Rules,
+    Stage,
+    Transition,
+    passed,
+)
+from mmdrake.pilot.state import transition_to as _to
+
+CONFIGURE_GAIN = 1.0  # (pseudo-torque): move-to-configuration's pull toward the pose
+CONFIGURE_REPULSION = 0.1  # (factor): the repulsive fields near the confined goal
+CONFIGURE_DONE = 0.05  # rad: the arm this near the pose's joints counts as there
+PLACE_DONE = 0.02  # m: the base this near its place counts as there
+PLACE_PROGRESS = 0.005  # m: less progress of the base toward its place is none
+INSERT_SPEED = 0.3  # m/s: the base's top speed from the approach to the pose's place
+REACH_REPULSION = 0.1  # (factor): the repulsive fields in the last centimetres
+
+_HELD = dict(goal_scale=0.0, circulation_scale=0.0, repulsion_scale=CONFIGURE_REPULSION,
+             configuration_gain=CONFIGURE_GAIN)
+FINAL_POSE_SETTINGS = {
+    Stage.TIMED: dict(goal_scale=0.0, configuration_gain=CONFIGURE_GAIN),
+    Stage.CONFIGURE: _HELD, Stage.INSERT: _HELD,
+    Stage.REACH: dict(circulation_scale=0.0, repulsion_scale=REACH_REPULSION)}
+
+
+def place(stage: Stage, plans: Plans) -> tuple[float, float] | None:
+    """Where the base is held (CONFIGURE: the approach; INSERT and REACH: the
+    pose's place), or None in any other stage."""
+    if stage == Stage.CONFIGURE:
+        return plans.final.approach
+    if stage in (Stage.INSERT, Stage.REACH):
+        return plans.final.base
+    return None
+
+
+def configure_start(s: PilotState, r: Reading, why: str) -> Transition:
+    return _to(s, r.time, "final pose", f"{why}: the arm pulled to the final pose's "
+               f"joints, the base held at the approach, the goal's pull off, the "
+               f"repulsive fields x{CONFIGURE_REPULSION:g}", stage=Stage.CONFIGURE,
+               route_best=r.configuration_error, route_time=r.time)
+
+
+def _configure(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:
+    t = r.time
+    if r.configuration_error < s.route_best - rules.progress:
+        s = dataclasses.replace(s, route_best=r.configuration_error, route_time=t)
+    there = r.configuration_error < CONFIGURE_DONE and r.approach_offset < PLACE_DONE
+    if there or passed(t - s.route_time, rules.patience):
+        why = ("the arm in the final pose" if there else f"the arm made no progress "
+               f"toward the final pose for {rules.patience:.1f} s, "
+               f"{r.configuration_error:.2f} rad from it")
+        return _to(s, t, "insert", f"{why}: the base driven {r.final_offset:.2f} m "
+                   "straight to the final pose's place, the arm held in the pose",
+                   stage=Stage.INSERT, route_best=r.final_offset, route_time=t)
+    return s, ()
+
+
+def _insert(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:
+    t = r.time
+    if r.final_offset < s.route_best - PLACE_PROGRESS:
+        s = dataclasses.replace(s, route_best=r.final_offset, route_time=t)
+    there = r.final_offset < PLACE_DONE
+    if there or passed(t - s.route_time, rules.patience):
+        why = ("the base at the final pose's place" if there else
+               f"the base made no progress for {rules.patience:.1f} s, "
+               f"{r.final_offset:.2f} m from the final pose's place")
+        return _to(s, t, "reach", f"{why}: the goal's pull on, the repulsive fields "
+                   f"x{REACH_REPULSION:g}", stage=Stage.REACH, best=math.inf,
+                   best_time=t)
+    return s, ()
+
+
+def _reach(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:
+    if not passed(r.time - s.best_time, rules.patience):
+        return s, ()
+    return _to(s, r.time, "final approach", f"no progress for {rules.patience:.1f} s "
+               f"at {s.best:.2f} m from the goal from the final pose: the schemas take "
+               "the base back", stage=Stage.FINAL, best_time=r.time)
+
+
+FINAL_POSE_STAGES = {Stage.CONFIGURE: _configure, Stage.INSERT: _insert,
+                     Stage.REACH: _reach}
