@@ -106,7 +106,7 @@ def schema_settings(stage: Stage, final: bool = False) -> SchemaSettings:
         return SchemaSettings(repulsion_scale=FINAL_REPULSION)
     if stage == Stage.UNWIND:
         return SchemaSettings(unwind=1.0)
-    if stage in FINAL_POSE_SETTINGS:
+    if stage in FINAL_POSE_SETTINGS and stage != Stage.TIMED:
         return SchemaSettings(**FINAL_POSE_SETTINGS[stage])
     return SchemaSettings()
 

@@ -130,6 +130,7 @@ class FinalPose:
     base: tuple[float, float]  # m
     arm: tuple[float, ...]  # rad
     approach: tuple[float, float]  # m: the base's place before the arm goes in
+    carry: tuple[float, ...] = ()  # rad: the arm on the way (the pose's, folded upright)
     radius: float = 0.15  # m: the timed motion ends this near the approach
 
 

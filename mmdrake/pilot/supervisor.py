@@ -86,7 +86,8 @@ class Pilot(LeafSystem):
     driven, (0, 0, 1) while it is planned, else zeros. `failed` (1): 1 once the
     pilot has given up. `events` (abstract): the tuple of PilotEvents so far.
     `configuration` (5): the final pose's arm joints (`final`, a state.FinalPose,
-    or zeros without one) for the move-to-configuration schema's `target`;
+    its carry pose in stage TIMED, or zeros without one) for the
+    move-to-configuration schema's `target`;
     `configuration_gain` (1): its gain scale, set by the stage. In stages CONFIGURE
     to REACH `base_command` holds the base at its place (`final_pose.place`,
     `commanded_base.hold_command`).
@@ -152,10 +153,8 @@ class Pilot(LeafSystem):
         self.DeclareVectorOutputPort("failed", BasicVector(1), self._calc_failed,
                                      {self.xd_ticket()})
         self.DeclareVectorOutputPort(
-            "configuration", BasicVector(len(robot.arm_q)),
-            lambda context, output: output.SetFromVector(
-                final.arm if final is not None else [0.0] * len(robot.arm_q)),
-            {self.nothing_ticket()})
+            "configuration", BasicVector(len(robot.arm_q)), self._calc_configuration,
+            {self.xd_ticket()})
         self.DeclareVectorOutputPort("configuration_gain", BasicVector(1),
                                      self._setting("configuration_gain"),
                                      {self.xd_ticket()})
@@ -268,6 +267,15 @@ class Pilot(LeafSystem):
         i = nearest_state(motion, s.index, bx, by, steer)
         rate, speed = track_command(motion, i, bx, by, steer)
         output.SetFromVector([rate, speed, 1.0])
+
+    def _calc_configuration(self, context, output):
+        """The final pose's arm joints; its carry pose in stage TIMED; zeros without."""
+        final = self._final
+        if final is None:
+            output.SetFromVector(np.zeros(len(self._i_arm)))
+            return
+        timed = self._stage(context) == Stage.TIMED and final.carry
+        output.SetFromVector(final.carry if timed else final.arm)
 
     def _calc_failed(self, context, output):
         output.SetAtIndex(0, 1.0 if self._stage(context) == Stage.FAILED else 0.0)

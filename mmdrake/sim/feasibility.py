@@ -34,7 +34,8 @@ TOLERANCE = 0.003     # m, the tip within this of the goal, along each axis
 TRIES = 6             # initial guesses solved from
 CANDIDATES = 8        # guesses drawn per guess solved from (the clearest are kept)
 INFLUENCE = 0.05      # m, pairs farther than clearance + this are not constrained
-APPROACH_DISTANCE = 0.35  # m, how far back a final pose's approach is
+APPROACH_DISTANCES = (0.35, 0.5, 0.7, 0.9)  # m, how far back a final pose's approach may be
+UNFOLD_STEPS = 16  # poses checked on the arm's way from its carry pose to the final pose
 APPROACH_STEP = 0.02  # m, the poses checked on the way back, this far apart
 
 
@@ -145,35 +146,48 @@ class ReachProblem:
         return None
 
 
-    def approach(self, q, directions, distance: float = APPROACH_DISTANCE,
-                 clearance: float = CLEARANCE) -> tuple[float, float]:
+    def _clear(self, q, base, arm, clearance: float) -> bool:
+        idx = self.robot.q_index
+        moved = np.array(q, dtype=float)
+        moved[idx["base_x"]], moved[idx["base_y"]] = base
+        if arm is not None:
+            moved[self.robot.arm_q] = arm
+        lo, hi = BASE_RADIUS, np.array(self.room) - BASE_RADIUS
+        return bool(np.all(base >= lo) and np.all(base <= hi)
+                    and self.min_distance(moved) >= clearance)
+
+    def approach(self, q, directions, carry=None, clearance: float = CLEARANCE
+                 ) -> tuple[float, float]:
         """Where the base of pose q can start from to drive straight to its place
-        with the arm held in the pose: `distance` (m) back along the first of the
-        (x, y) `directions` whose every pose on the way, APPROACH_STEP apart, is
-        clear by `clearance` and in the room; with none, the longest clear way
-        back (the place itself when every direction is blocked at once)."""
+        with the arm held in the pose: APPROACH_DISTANCES (m) back along one of the
+        (x, y) `directions`, the nearest with every pose on the way APPROACH_STEP
+        apart clear by `clearance` and in the room, and, with `carry` (the arm's
+        joints on the way there), the arm's straight way in joint space from carry
+        to the pose's clear there too; with none, the longest clear way back."""
         idx = self.robot.q_index
         base = np.array([q[idx["base_x"]], q[idx["base_y"]]], dtype=float)
-        lo, hi = BASE_RADIUS, np.array(self.room) - BASE_RADIUS
+        arm = np.asarray(q, dtype=float)[self.robot.arm_q]
         best, best_d = base, 0.0
-        steps = max(int(math.ceil(distance / APPROACH_STEP)), 1)
-        for direction in directions:
-            u = np.asarray(direction, dtype=float)
-            u = u / np.linalg.norm(u)
-            clear_d = 0.0
-            for k in range(1, steps + 1):
-                d = distance * k / steps
-                p = base + d * u
-                moved = np.array(q, dtype=float)
-                moved[idx["base_x"]], moved[idx["base_y"]] = p
-                if np.any(p < lo) or np.any(p > hi) or \
-                        self.min_distance(moved) < clearance:
-                    break
-                clear_d = d
-            if clear_d > best_d:
-                best, best_d = base + clear_d * u, clear_d
-            if clear_d >= distance - 1e-9:
-                break
+        for distance in APPROACH_DISTANCES:
+            for direction in directions:
+                u = np.asarray(direction, dtype=float)
+                u = u / np.linalg.norm(u)
+                steps = max(int(math.ceil(distance / APPROACH_STEP)), 1)
+                clear_d = 0.0
+                for k in range(1, steps + 1):
+                    d = distance * k / steps
+                    if not self._clear(q, base + d * u, None, clearance):
+                        break
+                    clear_d = d
+                if clear_d > best_d:
+                    best, best_d = base + clear_d * u, clear_d
+                if clear_d < distance - 1e-9:
+                    continue
+                start = base + distance * u
+                if carry is None or all(
+                        self._clear(q, start, carry + (arm - carry) * f, clearance)
+                        for f in np.linspace(0.0, 1.0, UNFOLD_STEPS)):
+                    return float(start[0]), float(start[1])
         return float(best[0]), float(best[1])
 
 

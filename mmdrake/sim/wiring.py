@@ -20,7 +20,7 @@ from mmdrake.core.move_robot import MoveRobot, SpeedLimits
 from mmdrake.core.move_to_goal import MoveToGoal
 from mmdrake.core.noise import Noise
 from mmdrake.core.optional_input import optional_inputs
-from mmdrake.core.robot import RATES
+from mmdrake.core.robot import ARM_JOINTS, RATES
 from mmdrake.extensions.avoid_self import AvoidSelf
 from mmdrake.extensions.circulation import Circulation
 from mmdrake.extensions.force_steering import ForceSteering, Sliding
@@ -188,7 +188,7 @@ class Wiring:
         room = max(s.room.size)
         start = (s.start.base_x, s.start.base_y, s.start.steer)
         final = self.final_pose()
-        target = None if final is None else (*final.base, final.radius)
+        target = None if final is None else (*final.approach, final.radius)
         pilot = self.add(Pilot(
             s.pilot, robot, s.goal, progress=s.stop.stuck_progress,
             navigator=lambda: route_navigator(s.obstacles, room, s.goal, waist),
@@ -239,16 +239,18 @@ class Wiring:
             return None
         idx = self.robot.q_index
         base = (float(q[idx["base_x"]]), float(q[idx["base_y"]]))
+        arm = arm_target(self.robot, q)
+        carry = arm.copy()
+        carry[[ARM_JOINTS.index(n) for n in ("shoulder", "elbow", "wrist_tilt")]] = 0.0
         approach = problem.approach(q, approach_directions(
             s.obstacles, s.goal, s.controller.avoid_obstacles.influence, base),
-            clearance=FINAL_CLEARANCE / 2)
+            carry=carry, clearance=FINAL_CLEARANCE / 2)
         self.pilot_events.append(PilotEvent(
             0.0, "final pose", f"the goal is confined (obstacles in range on several "
             f"sides): a collision-free pose by inverse kinematics, the base at "
             f"({base[0]:.2f}, {base[1]:.2f}), its approach from ({approach[0]:.2f}, "
             f"{approach[1]:.2f})"))
-        return FinalPose(base, tuple(float(v) for v in arm_target(self.robot, q)),
-                         approach)
+        return FinalPose(base, tuple(arm.tolist()), approach, tuple(carry.tolist()))
 
     def add_move_robot(self):
         """MoveRobot sums the schemas' pseudo-wrenches into rates (eqs. 1-3)."""
