@@ -24,7 +24,8 @@ is what each stage does to the schemas. The rules:
   check (counted, not timed: the same run every time); then TIMED, or NOMINAL
   without a motion or after PLAN_PATIENCE.
 - With a final pose (a confined goal, `final_pose`): the timed motion ends at
-  the pose's approach, then CONFIGURE, INSERT and REACH (`final_pose`).
+  the pose's approach, then CONFIGURE, INSERT and REACH (`final_pose`). Through
+  a gap between walls the timed motion goes on in TUCKED, the arm tucked (`tuck`).
 - ESCAPING: back to NOMINAL once progress resumes; after FOLLOW_AFTER, boundary
   following; FOLLOWING: back to NOMINAL once progress resumes. Either gives up
   (FAILED) once the escapes have been on for `give_up_after` in all.
@@ -54,6 +55,7 @@ from mmdrake.pilot.state import (
     passed,
 )
 from mmdrake.pilot.state import transition_to as _to
+from mmdrake.pilot.tuck import span_at
 
 FINAL_RANGE = 0.25  # m: a stall nearer the goal than this starts the final approach
 FINAL_REPULSION = 0.1  # (factor): the repulsive fields' scale in the final approach
@@ -92,7 +94,7 @@ def schema_settings(stage: Stage, final: bool = False) -> SchemaSettings:
     algorithm); the waypoint's pull and the goal's cut on a route; the repulsive
     fields scaled in the final approach; the waist's unwinding switched on; with a
     final pose (`final`), the timed motion and the stages of `final_pose`'s."""
-    if final and stage == Stage.TIMED:
+    if (final and stage == Stage.TIMED) or stage == Stage.TUCKED:
         return SchemaSettings(**FINAL_POSE_SETTINGS[Stage.TIMED])
     if stage == Stage.ESCAPING:
         return SchemaSettings(noise_gain=ESCAPE_NOISE, avoid_past_gain=ESCAPE_AVOID_PAST)
@@ -305,6 +307,21 @@ def _timed(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:
                    f"the end effector toward the goal, for {rules.patience:.1f} s: the "
                    f"schemas take the base back, {remaining:.2f} m short of its end",
                    stage=Stage.NOMINAL, best=math.inf, best_time=t)
+    return _tuck_switch(s, t, plans)
+
+
+def _tuck_switch(s: PilotState, t: float, plans: Plans) -> Transition:
+    """TIMED and TUCKED on the timed motion: tucked within a gap's span."""
+    if not plans.tuck_spans:
+        return s, ()
+    span = span_at(plans.tuck_spans, float(plans.arc[s.index]))
+    if span is not None and s.stage == Stage.TIMED:
+        return _to(s, t, "tuck", f"a gap between walls ahead, {span[1] - span[0]:.2f} m "
+                   "of the timed motion: the arm tucked over the base through it",
+                   stage=Stage.TUCKED)
+    if span is None and s.stage == Stage.TUCKED:
+        return _to(s, t, "untuck", "past the gap: the goal's pull back on",
+                   stage=Stage.TIMED)
     return s, ()
 
 
@@ -367,6 +384,7 @@ def _following(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transit
 
 
 _BY_STAGE = {Stage.NOMINAL: _nominal, Stage.FINAL: _final, Stage.UNWIND: _unwind,
-             Stage.ROUTE: _route, Stage.TIMED: _timed, Stage.ESCAPING: _escaping,
+             Stage.ROUTE: _route, Stage.TIMED: _timed, Stage.TUCKED: _timed,
+             Stage.ESCAPING: _escaping,
              Stage.FOLLOWING: _following, Stage.PLANNING: _planning,
              **FINAL_POSE_STAGES}

@@ -32,6 +32,7 @@ class Stage(enum.IntEnum):
     CONFIGURE = 9  # the arm pulled to the final pose's joints, the base at the approach
     INSERT = 10  # the base driven straight from the approach to the final pose's place
     REACH = 11  # the goal's pull back on from the final pose, the base held
+    TUCKED = 12  # the timed motion through a gap, the arm tucked (`tuck`)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -143,7 +144,8 @@ NAV_BUDGET = 8000  # (cells): the navigator's cost-to-go relaxed at each check
 class Plans:
     """The routes the pilot can hand out for a goal: the timed motion (or None),
     and the navigator (`navigator`: its factory, or None); `final`, the final pose
-    of a confined goal (or None).
+    of a confined goal (or None); `gaps`, a function of a timed motion giving its
+    spans through gaps (`tuck.gap_spans`), or None: `tuck_spans`.
 
     `search` is the timed motion's search when it was not done before the start
     (an object with `advance(budget)`, `done` and `motion`, as
@@ -157,10 +159,11 @@ class Plans:
 
     def __init__(self, goal, motion: TimedMotion | None = None,
                  navigator: Callable[[], Navigator | None] | None = None,
-                 search=None, final: FinalPose | None = None):
+                 search=None, final: FinalPose | None = None, gaps=None):
         self.goal = np.asarray(goal, dtype=float)
         self.search = search
         self.final = final
+        self._gaps = gaps
         self._set_motion(motion)
         # The timed motion ends within the arm's reach of the goal, less the slack.
         self.reach = horizontal_reach(self.goal[2]) - timed_slack(self.goal[2])
@@ -176,6 +179,8 @@ class Plans:
     def _set_motion(self, motion: TimedMotion | None):
         self.motion = motion
         self.arc = None if motion is None else motion.arc
+        self.tuck_spans = (() if motion is None or self._gaps is None
+                           else self._gaps(motion))
 
     def planning_at(self, check: float) -> bool:
         """Whether the timed motion's search still goes on at check `check`."""

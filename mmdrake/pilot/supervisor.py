@@ -42,6 +42,7 @@ from mmdrake.pilot.state import (
     Rules,
     Stage,
 )
+from mmdrake.pilot.tuck import span_at
 
 _SETTINGS = ("noise_gain", "avoid_past_gain", "goal_scale", "circulation_scale",
              "repulsion_scale", "unwind")
@@ -86,7 +87,8 @@ class Pilot(LeafSystem):
     driven, (0, 0, 1) while it is planned, else zeros. `failed` (1): 1 once the
     pilot has given up. `events` (abstract): the tuple of PilotEvents so far.
     `configuration` (5): the final pose's arm joints (`final`, a state.FinalPose,
-    its carry pose in stage TIMED, or zeros without one) for the
+    its carry pose in stage TIMED, the arm upright in stage TUCKED (`tuck`), or
+    zeros) for the
     move-to-configuration schema's `target`;
     `configuration_gain` (1): its gain scale, set by the stage. In stages CONFIGURE
     to REACH `base_command` holds the base at its place (`final_pose.place`,
@@ -103,7 +105,7 @@ class Pilot(LeafSystem):
                  navigator: Callable[[], Navigator | None] | None = None,
                  motion_plan: Callable[[], TimedMotion | None] | None = None,
                  initial_events: Sequence[PilotEvent] = (),
-                 final: FinalPose | None = None,
+                 final: FinalPose | None = None, gaps=None,
                  waist_margin: float = 0.35, progress: float = 0.01,
                  check_period: float = 0.1, resume_progress: float = 0.25):
         """`config` has the four user fields (a PilotConfig, or any object with
@@ -129,7 +131,7 @@ class Pilot(LeafSystem):
         plan = motion_plan() if config.plan_first and motion_plan is not None else None
         search = plan if hasattr(plan, "advance") else None
         self._plans = Plans(goal, None if search else plan, navigator, search=search,
-                            final=final)
+                            final=final, gaps=gaps)
         self._final = final
         self._i_arm = robot.arm_q
         self._plans.prepare()
@@ -256,7 +258,7 @@ class Pilot(LeafSystem):
         if stage == Stage.PLANNING:  # the base held
             output.SetFromVector([0.0, 0.0, 1.0])
             return
-        if stage != Stage.TIMED:
+        if stage != Stage.TIMED and stage != Stage.TUCKED:
             output.SetFromVector([0.0, 0.0, 0.0])
             return
         s = self.state(context)
@@ -269,12 +271,18 @@ class Pilot(LeafSystem):
         output.SetFromVector([rate, speed, 1.0])
 
     def _calc_configuration(self, context, output):
-        """The final pose's arm joints; its carry pose in stage TIMED; zeros without."""
-        final = self._final
+        """The final pose's arm joints, its carry pose in stage TIMED; zeros without;
+        in stage TUCKED the arm upright, the waist at the gap's span's angle."""
+        final, stage = self._final, self._stage(context)
+        if stage == Stage.TUCKED:
+            span = span_at(self._plans.tuck_spans,
+                           float(self._plans.arc[self.state(context).index]))
+            output.SetFromVector([0.0 if span is None else span[2], 0.0, 0.0, 0.0, 0.0])
+            return
         if final is None:
             output.SetFromVector(np.zeros(len(self._i_arm)))
             return
-        timed = self._stage(context) == Stage.TIMED and final.carry
+        timed = stage == Stage.TIMED and final.carry
         output.SetFromVector(final.carry if timed else final.arm)
 
     def _calc_failed(self, context, output):

@@ -39,6 +39,7 @@ from mmdrake.pilot.move_to_waypoint import MoveToWaypoint
 from mmdrake.pilot.navigator import route_navigator
 from mmdrake.pilot.state import FinalPose, PilotEvent
 from mmdrake.pilot.supervisor import Pilot
+from mmdrake.pilot.tuck import gap_spans, walls
 from mmdrake.sim import config as sc
 from mmdrake.sim.dynamics import DynamicRobot
 from mmdrake.sim.feasibility import ReachProblem
@@ -189,19 +190,21 @@ class Wiring:
         start = (s.start.base_x, s.start.base_y, s.start.steer)
         final = self.final_pose()
         target = None if final is None else (*final.approach, final.radius)
+        fps = walls(s.obstacles) if final is None else []
+        gaps = (lambda motion: gap_spans(motion, fps, s.goal, waist)) if fps else None
         pilot = self.add(Pilot(
             s.pilot, robot, s.goal, progress=s.stop.stuck_progress,
             navigator=lambda: route_navigator(s.obstacles, room, s.goal, waist),
             motion_plan=lambda: plan_to_reach(s.obstacles, room, s.goal, start, waist,
                                               base_target=target),
             initial_events=tuple(self.pilot_events), waist_margin=JOINT_LIMIT_MARGIN,
-            final=final),
+            final=final, gaps=gaps),
             "pilot", goal_distance=self.out("move_to_goal", "goal_distance"),
             position=self.position)
         steer = s.controller.move_to_goal.steer_gain
         self.add_schema(MoveToWaypoint(robot, steer_gain=steer), "move_to_waypoint",
                         position=self.position, waypoint=pilot.GetOutputPort("waypoint"))
-        if final is not None:
+        if final is not None or gaps is not None:
             self.add_schema(MoveToConfiguration(robot, gain=CONFIGURE_GAIN),
                             "move_to_configuration", position=self.position,
                             target=pilot.GetOutputPort("configuration"),
