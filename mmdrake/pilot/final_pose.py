@@ -9,9 +9,10 @@ clear. Its stages, each a pure transition as `stages.step`'s:
 
 - TIMED (the timed motion to the approach): the arm pulled to the pose's joints
   (move-to-configuration), the goal's pull off.
-- CONFIGURE: the base held at the approach while the arm gets there, the
+- CONFIGURE: the base held at the approach, the arm unfolding to the pose once
+  the base is within UNFOLD_NEAR of it, the
   repulsive fields scaled down; INSERT once the arm is within CONFIGURE_DONE
-  and the base at its place, or when the arm makes no progress for `patience`.
+  and the base at its place, or when neither makes progress for `patience`.
 - INSERT: the base driven straight to the pose's place, the arm held in the pose:
   the tip goes in along the corridor the checked poses prove clear. REACH at the
   place, or when the base makes no progress for `patience`.
@@ -42,6 +43,7 @@ CONFIGURE_GAIN = 1.0  # (pseudo-torque): move-to-configuration's pull toward the
 CONFIGURE_REPULSION = 0.1  # (factor): the repulsive fields near the confined goal
 CONFIGURE_DONE = 0.05  # rad: the arm this near the pose's joints counts as there
 PLACE_DONE = 0.02  # m: the base this near its place counts as there
+UNFOLD_NEAR = 0.03  # m: the arm unfolds once the base is this near the approach
 PLACE_PROGRESS = 0.005  # m: less progress of the base toward its place is none
 INSERT_SPEED = 0.3  # m/s: the base's top speed from the approach to the pose's place
 REACH_REPULSION = 0.1  # (factor): the repulsive fields in the last centimetres
@@ -68,13 +70,14 @@ def configure_start(s: PilotState, r: Reading, why: str) -> Transition:
     return _to(s, r.time, "final pose", f"{why}: the arm pulled to the final pose's "
                f"joints, the base held at the approach, the goal's pull off, the "
                f"repulsive fields x{CONFIGURE_REPULSION:g}", stage=Stage.CONFIGURE,
-               route_best=r.configuration_error, route_time=r.time)
+               route_best=r.configuration_error + r.approach_offset, route_time=r.time)
 
 
 def _configure(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:
     t = r.time
-    if r.configuration_error < s.route_best - rules.progress:
-        s = dataclasses.replace(s, route_best=r.configuration_error, route_time=t)
+    left = r.configuration_error + r.approach_offset  # rad + m: what is left to do
+    if left < s.route_best - rules.progress:
+        s = dataclasses.replace(s, route_best=left, route_time=t)
     there = r.configuration_error < CONFIGURE_DONE and r.approach_offset < PLACE_DONE
     if there or passed(t - s.route_time, rules.patience):
         why = ("the arm in the final pose" if there else f"the arm made no progress "

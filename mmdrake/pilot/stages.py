@@ -288,7 +288,7 @@ def _timed(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:
     i = nearest_state(plans.motion, s.index, bx, by)
     s = dataclasses.replace(s, index=i)
     remaining = plans.arc[-1] - plans.arc[i]
-    if plans.final is not None and (r.approach_offset <= plans.final.radius
+    if plans.final is not None and (r.approach_offset <= 1.5 * plans.final.radius
                                     or i >= len(plans.arc) - 1):
         return configure_start(s, r, "the timed motion brought the base to the final "
                                "pose's approach")

@@ -132,7 +132,7 @@ class FinalPose:
     arm: tuple[float, ...]  # rad
     approach: tuple[float, float]  # m: the base's place before the arm goes in
     carry: tuple[float, ...] = ()  # rad: the arm on the way (the pose's, folded upright)
-    radius: float = 0.15  # m: the timed motion ends this near the approach
+    radius: float = 0.1  # m: the timed motion ends this near the approach (1.5x: done)
 
 
 PRESTART_PLAN = 10000  # (units of work): the timed motion's search before the start

@@ -29,7 +29,7 @@ from mmdrake.core.robot import DRIVE_SPEED_LIMIT, RobotModel, arm_reach
 from mmdrake.extensions.unwind import waist_detour
 from mmdrake.pilot.commanded_base import hold_command
 from mmdrake.pilot.config import PilotConfig
-from mmdrake.pilot.final_pose import INSERT_SPEED, place
+from mmdrake.pilot.final_pose import INSERT_SPEED, UNFOLD_NEAR, place
 from mmdrake.pilot.motion_plan import TimedMotion, nearest_state, track_command
 from mmdrake.pilot.navigator import Navigator
 from mmdrake.pilot.stages import ROUTE_LOOKAHEAD, aim, schema_settings, step
@@ -156,7 +156,7 @@ class Pilot(LeafSystem):
                                      {self.xd_ticket()})
         self.DeclareVectorOutputPort(
             "configuration", BasicVector(len(robot.arm_q)), self._calc_configuration,
-            {self.xd_ticket()})
+            {self.xd_ticket(), self._position_port.ticket()})
         self.DeclareVectorOutputPort("configuration_gain", BasicVector(1),
                                      self._setting("configuration_gain"),
                                      {self.xd_ticket()})
@@ -271,7 +271,8 @@ class Pilot(LeafSystem):
         output.SetFromVector([rate, speed, 1.0])
 
     def _calc_configuration(self, context, output):
-        """The final pose's arm joints, its carry pose in stage TIMED; zeros without;
+        """The final pose's arm joints, its carry pose in stage TIMED and in CONFIGURE
+        until the base is at the approach; zeros without;
         in stage TUCKED the arm upright, the waist at the gap's span's angle."""
         final, stage = self._final, self._stage(context)
         if stage == Stage.TUCKED:
@@ -282,8 +283,15 @@ class Pilot(LeafSystem):
         if final is None:
             output.SetFromVector(np.zeros(len(self._i_arm)))
             return
-        timed = stage == Stage.TIMED and final.carry
-        output.SetFromVector(final.carry if timed else final.arm)
+        carried = stage == Stage.TIMED or (
+            stage == Stage.CONFIGURE and self._away(context))
+        output.SetFromVector(final.carry if carried and final.carry else final.arm)
+
+    def _away(self, context) -> bool:
+        """Whether the base is farther than UNFOLD_NEAR from the final pose's approach."""
+        bx, by = self._position_port.Eval(context)[self._i_xy]
+        return math.hypot(self._final.approach[0] - bx,
+                          self._final.approach[1] - by) > UNFOLD_NEAR
 
     def _calc_failed(self, context, output):
         output.SetAtIndex(0, 1.0 if self._stage(context) == Stage.FAILED else 0.0)

@@ -157,13 +157,14 @@ class ReachProblem:
                     and self.min_distance(moved) >= clearance)
 
     def approach(self, q, directions, carry=None, clearance: float = CLEARANCE
-                 ) -> tuple[float, float]:
+                 ) -> tuple[tuple[float, float], bool]:
         """Where the base of pose q can start from to drive straight to its place
         with the arm held in the pose: APPROACH_DISTANCES (m) back along one of the
         (x, y) `directions`, the nearest with every pose on the way APPROACH_STEP
         apart clear by `clearance` and in the room, and, with `carry` (the arm's
         joints on the way there), the arm's straight way in joint space from carry
-        to the pose's clear there too; with none, the longest clear way back."""
+        to the pose's clear there too; with none, the longest clear way back.
+        Returns the place and whether it is a full, clear one."""
         idx = self.robot.q_index
         base = np.array([q[idx["base_x"]], q[idx["base_y"]]], dtype=float)
         arm = np.asarray(q, dtype=float)[self.robot.arm_q]
@@ -187,8 +188,8 @@ class ReachProblem:
                 if carry is None or all(
                         self._clear(q, start, carry + (arm - carry) * f, clearance)
                         for f in np.linspace(0.0, 1.0, UNFOLD_STEPS)):
-                    return float(start[0]), float(start[1])
-        return float(best[0]), float(best[1])
+                    return (float(start[0]), float(start[1])), True
+        return (float(best[0]), float(best[1])), False
 
 
 def final_configuration(obstacles: Sequence[sc.Obstacle], goal, *, room=(8.0, 8.0),

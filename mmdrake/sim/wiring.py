@@ -8,6 +8,7 @@ The paper's core (mmdrake.core) is always there; each extension
 from __future__ import annotations
 
 import dataclasses
+import math
 
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
@@ -46,6 +47,7 @@ from mmdrake.sim.feasibility import ReachProblem
 from mmdrake.sim.world import World
 
 FINAL_CLEARANCE = 0.03  # m: the final pose's clearance from every shape (the damper's room)
+FINAL_SEEDS = 4  # (count): IK seeds tried for a final pose with a clear approach
 
 
 def damping_functions(config: sc.DampingConfig) -> dict[str, PiecewiseLinear]:
@@ -227,33 +229,46 @@ class Wiring:
     def final_pose(self) -> FinalPose | None:
         """For a confined goal (`confinement.is_confined`, decided once: the
         obstacles are static), a collision-free final pose by inverse kinematics
-        (`feasibility.ReachProblem`), solved here, before the run; else None."""
+        (`feasibility.ReachProblem`), solved here, before the run, from up to
+        FINAL_SEEDS seeds: the first whose approach is clear, else the one whose
+        way back is longest; else None."""
         s = self.s
-        if not self.pilot_on or not is_confined(
-                s.obstacles, s.goal, s.controller.avoid_obstacles.influence):
+        influence = s.controller.avoid_obstacles.influence
+        if not self.pilot_on or not is_confined(s.obstacles, s.goal, influence):
             return None
         problem = ReachProblem(s.obstacles, s.room.size)
-        q = problem.solve(s.goal, start=(s.start.base_x, s.start.base_y),
-                          clearance=FINAL_CLEARANCE)
-        if q is None:
+        idx = self.robot.q_index
+        best = None
+        for seed in range(FINAL_SEEDS):
+            q = problem.solve(s.goal, start=(s.start.base_x, s.start.base_y),
+                              clearance=FINAL_CLEARANCE, seed=seed)
+            if q is None:
+                continue
+            base = (float(q[idx["base_x"]]), float(q[idx["base_y"]]))
+            arm = arm_target(self.robot, q)
+            carry = arm.copy()
+            carry[[ARM_JOINTS.index(n) for n in ("shoulder", "elbow", "wrist_tilt")]] = 0.0
+            approach, clear = problem.approach(
+                q, approach_directions(s.obstacles, s.goal, influence, base),
+                carry=carry, clearance=FINAL_CLEARANCE)
+            back = math.hypot(approach[0] - base[0], approach[1] - base[1])
+            if best is None or back > best[0] + 1e-9 or clear:
+                best = (back, FinalPose(base, tuple(arm.tolist()), approach,
+                                        tuple(carry.tolist())))
+            if clear:
+                break
+        if best is None:
             self.pilot_events.append(PilotEvent(0.0, "no final pose", "the goal is "
                                                 "confined; inverse kinematics found no "
                                                 "collision-free pose"))
             return None
-        idx = self.robot.q_index
-        base = (float(q[idx["base_x"]]), float(q[idx["base_y"]]))
-        arm = arm_target(self.robot, q)
-        carry = arm.copy()
-        carry[[ARM_JOINTS.index(n) for n in ("shoulder", "elbow", "wrist_tilt")]] = 0.0
-        approach = problem.approach(q, approach_directions(
-            s.obstacles, s.goal, s.controller.avoid_obstacles.influence, base),
-            carry=carry, clearance=FINAL_CLEARANCE / 2)
+        final = best[1]
         self.pilot_events.append(PilotEvent(
             0.0, "final pose", f"the goal is confined (obstacles in range on several "
             f"sides): a collision-free pose by inverse kinematics, the base at "
-            f"({base[0]:.2f}, {base[1]:.2f}), its approach from ({approach[0]:.2f}, "
-            f"{approach[1]:.2f})"))
-        return FinalPose(base, tuple(arm.tolist()), approach, tuple(carry.tolist()))
+            f"({final.base[0]:.2f}, {final.base[1]:.2f}), its approach from "
+            f"({final.approach[0]:.2f}, {final.approach[1]:.2f})"))
+        return final
 
     def add_move_robot(self):
         """MoveRobot sums the schemas' pseudo-wrenches into rates (eqs. 1-3)."""
