@@ -6,12 +6,14 @@ import dataclasses
 import math
 import types
 
+import numpy as np
 import pytest
 from test_pilot_stages import straight_motion
 
-from mmdrake.pilot import final_pose
+from mmdrake.pilot import final_pose, tuck
 from mmdrake.pilot.commanded_base import hold_command
 from mmdrake.pilot.confinement import approach_directions, is_confined, sides_in_range
+from mmdrake.pilot.motion_plan import TimedMotion
 from mmdrake.pilot.stages import schema_settings, step
 from mmdrake.pilot.state import FinalPose, PilotState, Plans, Reading, Rules, Stage
 
@@ -160,3 +162,74 @@ def test_a_shelf_scene_is_reached_through_the_final_pose_without_a_contact():
     actions = [e["action"] for e in result.report["pilot_events"]]
     assert actions[:2] == ["damping", "final pose"] and "insert" in actions
     assert result.report["min_clearance"] > 0.0
+
+
+def door_walls(width=1.0, at=2.0):
+    """A wall across y = `at`, 2 m high, with a door `width` wide round x = 0."""
+    half = width / 2
+    return [box((-half - 2.0, at, 1.0), (4.0, 0.15, 2.0)),
+            box((half + 2.0, at, 1.0), (4.0, 0.15, 2.0))]
+
+
+def test_walls_are_the_obstacles_from_the_floor_to_above_tuck_top():
+    low = box((0.0, 0.0, 0.5), (0.3, 0.3, 1.0))
+    high_shelf = box((0.0, 0.0, 1.8), (0.3, 0.3, 0.2))
+    assert tuck.walls([low, high_shelf]) == []
+    assert len(tuck.walls(door_walls())) == 2
+
+
+def test_a_door_is_a_gap_and_a_single_wall_beside_the_way_is_not():
+    fps = tuck.walls(door_walls())
+    assert tuck.in_gap(fps, 0.0, 2.0, math.pi / 2)
+    assert not tuck.in_gap(fps, 0.0, 0.0, math.pi / 2)  # 2 m before the wall
+    one = tuck.walls(door_walls()[:1])
+    assert not tuck.in_gap(one, 0.0, 2.0, math.pi / 2)
+
+
+def test_the_gap_spans_of_a_motion_through_a_door_cover_the_door_and_more():
+    n = 81
+    states = np.column_stack([np.zeros(n), np.linspace(0.0, 4.0, n), np.zeros(n)])
+    motion = TimedMotion(0.05, states, np.zeros((n, 2)))
+    spans = tuck.gap_spans(motion, tuck.walls(door_walls()), (-1.0, 4.0, 0.6), 2.5)
+    assert len(spans) == 1
+    a0, a1, waist = spans[0]
+    assert a0 < 2.0 - tuck.TUCK_AHEAD < 2.0 < a1
+    assert -2.5 <= waist <= 2.5 and waist > math.pi / 2  # toward the goal, up and left
+
+
+def test_the_timed_motion_tucks_the_arm_in_a_gaps_span_and_untucks_past_it():
+    p = Plans(GOAL, straight_motion(4.0, 81), None,
+              gaps=lambda motion: ((1.0, 2.0, 0.3),))
+    s, _ = step(PilotState(), reading(0.0), RULES, p)
+    assert s.stage == Stage.TIMED
+    s, events = step(s, reading(0.5, base=(1.2, 0.0)), RULES, p)
+    assert s.stage == Stage.TUCKED and events[0].action == "tuck"
+    assert schema_settings(Stage.TUCKED).goal_scale == 0.0
+    s, events = step(s, reading(1.0, base=(2.3, 0.0)), RULES, p)
+    assert s.stage == Stage.TIMED and events[0].action == "untuck"
+
+
+def test_without_gaps_the_timed_motion_never_tucks():
+    p = Plans(GOAL, straight_motion(4.0, 81), None)
+    s, _ = step(PilotState(), reading(0.0), RULES, p)
+    for t, x in ((0.5, 1.2), (1.0, 2.3)):
+        s, _ = step(s, reading(t, base=(x, 0.0)), RULES, p)
+        assert s.stage == Stage.TIMED
+
+
+def test_the_arm_is_tucked_while_the_base_passes_a_door():
+    from mmdrake.sim.session import run_scenario
+    from mmdrake.tools import scenes
+    s = scenes.make_scene(0, 1, "doorway")
+    result = run_scenario(s)
+    assert result.status == "reached"
+    assert result.report["min_clearance"] > 0.0
+    wall = next(ob for ob in s.obstacles if ob.name == "wall_0")
+    axis = 0 if wall.shape.size[0] < wall.shape.size[1] else 1
+    q = np.asarray(result.trajectory["q"])
+    idx = {n: i for i, n in enumerate(("base_x", "base_y"))}
+    along = q[:, idx["base_x"] if axis == 0 else idx["base_y"]]
+    in_door = np.abs(along - wall.position[axis]) < 0.3
+    assert in_door.any()
+    shoulder = q[in_door, 4]
+    assert np.all(np.abs(shoulder) < 0.35)  # upright: nothing sticks out sideways

@@ -473,7 +473,8 @@ def test_the_pilot_declares_every_port(robot):
     assert inputs == {"goal_distance": 1, "position": robot.nq}
     assert outputs == {"noise_gain", "avoid_past_gain", "goal_scale", "circulation_scale",
                        "repulsion_scale", "unwind", "waypoint", "route_heading",
-                       "base_command", "failed", "events"}
+                       "base_command", "failed", "events", "configuration",
+                       "configuration_gain"}
 
 
 def test_the_timed_motion_is_planned_at_construction_with_plan_first(robot):

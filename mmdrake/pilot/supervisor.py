@@ -68,9 +68,9 @@ class Pilot(LeafSystem):
         - route_heading
         - base_command
         - failed
-        - events
         - configuration
         - configuration_gain
+        - events
 
     Inputs: `goal_distance` (1), the end effector's distance to the goal, and
     `position` (nq). Outputs of size 1, set by the stage (`stages.schema_settings`):
