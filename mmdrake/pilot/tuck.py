@@ -48,32 +48,35 @@ def _top(ob) -> float:
     return z + shape.radius
 
 
-def _nearest(fp, x: float, y: float) -> tuple[float, float]:
+def _nearest(fp, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The footprint's points nearest the points (x, y) (arrays)."""
     kind, cx, cy, extent = fp
     if kind == "box":
         hx, hy = extent
-        return min(max(x, cx - hx), cx + hx), min(max(y, cy - hy), cy + hy)
+        return np.clip(x, cx - hx, cx + hx), np.clip(y, cy - hy, cy + hy)
     dx, dy = x - cx, y - cy
-    r = math.hypot(dx, dy)
-    if r <= extent:
-        return x, y
-    return cx + dx * extent / r, cy + dy * extent / r
+    r = np.hypot(dx, dy)
+    k = np.where(r <= extent, 1.0, extent / np.maximum(r, 1e-12))
+    inside = r <= extent
+    return np.where(inside, x, cx + dx * k), np.where(inside, y, cy + dy * k)
 
 
-def in_gap(footprints, x: float, y: float, heading: float) -> bool:
+def in_gap(footprints, x, y, heading):
     """Whether walls on both sides of a base at (x, y) driving along `heading`
-    are together nearer than TUCK_GAP."""
-    ux, uy = math.cos(heading), math.sin(heading)
-    left = right = math.inf
+    are together nearer than TUCK_GAP (scalars, or arrays of as many bases)."""
+    x, y, heading = (np.asarray(v, dtype=float) for v in (x, y, heading))
+    ux, uy = np.cos(heading), np.sin(heading)
+    left = np.full(x.shape, np.inf)
+    right = np.full(x.shape, np.inf)
     for fp in footprints:
         px, py = _nearest(fp, x, y)
         dx, dy = px - x, py - y
-        d = math.hypot(dx, dy)
-        if ux * dy - uy * dx >= 0.0:
-            left = min(left, d)
-        else:
-            right = min(right, d)
-    return left + right < TUCK_GAP
+        d = np.hypot(dx, dy)
+        on_left = ux * dy - uy * dx >= 0.0
+        left = np.where(on_left, np.minimum(left, d), left)
+        right = np.where(on_left, right, np.minimum(right, d))
+    out = left + right < TUCK_GAP
+    return bool(out) if out.ndim == 0 else out
 
 
 def gap_spans(motion, footprints, goal, waist_limit: float) -> tuple:
@@ -85,8 +88,7 @@ def gap_spans(motion, footprints, goal, waist_limit: float) -> tuple:
     states, arc = motion.states, motion.arc
     steps = np.diff(states[:, :2], axis=0)
     headings = np.arctan2(steps[:, 1], steps[:, 0])
-    inside = [in_gap(footprints, float(x), float(y), float(h))
-              for (x, y), h in zip(states[:-1, :2], headings, strict=True)]
+    inside = in_gap(footprints, states[:-1, 0], states[:-1, 1], headings).tolist()
     spans, start = [], None
     for i, now in enumerate([*inside, False]):
         if now and start is None:
