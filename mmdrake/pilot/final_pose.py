@@ -14,8 +14,8 @@ clear. Its stages, each a pure transition as `stages.step`'s:
   repulsive fields scaled down; INSERT once the arm is within CONFIGURE_DONE
   and the base at its place, or when neither makes progress for `patience`.
 - INSERT: the base driven straight to the pose's place, the arm held in the pose:
-  the tip goes in along the corridor the checked poses prove clear. REACH within
-  INSERT_DONE of the place, or when the base makes no progress for `patience`.
+  the tip goes in along the corridor the checked poses prove clear. REACH at the
+  place, or when the base makes no progress for `patience`.
 - REACH: the goal's pull back on for the last centimetres, the base held;
   stalled, the final approach (stage FINAL, the base handed back to the schemas).
 
@@ -45,8 +45,7 @@ CONFIGURE_DONE = 0.05  # rad: the arm this near the pose's joints counts as ther
 PLACE_DONE = 0.02  # m: the base this near its place counts as there
 UNFOLD_NEAR = 0.03  # m: the arm unfolds once the base is this near the approach
 PLACE_PROGRESS = 0.005  # m: less progress of the base toward its place is none
-INSERT_SPEED = 0.5  # m/s: the base's top speed from the approach to the pose's place
-INSERT_DONE = 0.04  # m: the base this near the pose's place, the goal's pull finishes
+INSERT_SPEED = 0.3  # m/s: the base's top speed from the approach to the pose's place
 REACH_REPULSION = 0.1  # (factor): the repulsive fields in the last centimetres
 
 _HELD = dict(goal_scale=0.0, circulation_scale=0.0, repulsion_scale=CONFIGURE_REPULSION,
@@ -94,7 +93,7 @@ def _insert(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition
     t = r.time
     if r.final_offset < s.route_best - PLACE_PROGRESS:
         s = dataclasses.replace(s, route_best=r.final_offset, route_time=t)
-    there = r.final_offset < INSERT_DONE
+    there = r.final_offset < PLACE_DONE
     if there or passed(t - s.route_time, rules.patience):
         why = ("the base at the final pose's place" if there else
                f"the base made no progress for {rules.patience:.1f} s, "
