@@ -8,6 +8,7 @@ The paper's core (mmdrake.core) is always there; each extension
 from __future__ import annotations
 
 import dataclasses
+import math
 
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
@@ -20,25 +21,33 @@ from mmdrake.core.move_robot import MoveRobot, SpeedLimits
 from mmdrake.core.move_to_goal import MoveToGoal
 from mmdrake.core.noise import Noise
 from mmdrake.core.optional_input import optional_inputs
-from mmdrake.core.robot import RATES
+from mmdrake.core.robot import ARM_JOINTS, RATES
 from mmdrake.extensions.avoid_self import AvoidSelf
 from mmdrake.extensions.circulation import Circulation
 from mmdrake.extensions.force_steering import ForceSteering, Sliding
 from mmdrake.extensions.joint_limits import MARGIN as JOINT_LIMIT_MARGIN
 from mmdrake.extensions.joint_limits import AvoidJointLimits
+from mmdrake.extensions.move_to_configuration import MoveToConfiguration, arm_target
 from mmdrake.extensions.standoff import Standoff
 from mmdrake.extensions.unwind import Unwind
 from mmdrake.extensions.velocity_damper import OBSTACLE_MARGIN, VelocityDamper
 from mmdrake.pilot.commanded_base import CommandedBase
+from mmdrake.pilot.confinement import approach_directions, is_confined
 from mmdrake.pilot.damping_choice import choose_damping
+from mmdrake.pilot.final_pose import CONFIGURE_GAIN
 from mmdrake.pilot.motion_plan import plan_to_reach
 from mmdrake.pilot.move_to_waypoint import MoveToWaypoint
 from mmdrake.pilot.navigator import route_navigator
-from mmdrake.pilot.state import PilotEvent
+from mmdrake.pilot.state import FinalPose, PilotEvent
 from mmdrake.pilot.supervisor import Pilot
+from mmdrake.pilot.tuck import gap_spans, walls
 from mmdrake.sim import config as sc
 from mmdrake.sim.dynamics import DynamicRobot
+from mmdrake.sim.feasibility import ReachProblem
 from mmdrake.sim.world import World
+
+FINAL_CLEARANCE = 0.03  # m: the final pose's clearance from every shape (the damper's room)
+FINAL_SEEDS = 4  # (count): IK seeds tried for a final pose with a clear approach
 
 
 def damping_functions(config: sc.DampingConfig) -> dict[str, PiecewiseLinear]:
@@ -181,16 +190,27 @@ class Wiring:
         waist = robot.q_upper[robot.q_index["waist"]] - JOINT_LIMIT_MARGIN
         room = max(s.room.size)
         start = (s.start.base_x, s.start.base_y, s.start.steer)
+        final = self.final_pose()
+        target = None if final is None else (*final.approach, final.radius)
+        fps = walls(s.obstacles) if final is None else []
+        gaps = (lambda motion: gap_spans(motion, fps, s.goal, waist)) if fps else None
         pilot = self.add(Pilot(
             s.pilot, robot, s.goal, progress=s.stop.stuck_progress,
             navigator=lambda: route_navigator(s.obstacles, room, s.goal, waist),
-            motion_plan=lambda: plan_to_reach(s.obstacles, room, s.goal, start, waist),
-            initial_events=tuple(self.pilot_events), waist_margin=JOINT_LIMIT_MARGIN),
+            motion_plan=lambda: plan_to_reach(s.obstacles, room, s.goal, start, waist,
+                                              base_target=target),
+            initial_events=tuple(self.pilot_events), waist_margin=JOINT_LIMIT_MARGIN,
+            final=final, gaps=gaps),
             "pilot", goal_distance=self.out("move_to_goal", "goal_distance"),
             position=self.position)
         steer = s.controller.move_to_goal.steer_gain
         self.add_schema(MoveToWaypoint(robot, steer_gain=steer), "move_to_waypoint",
                         position=self.position, waypoint=pilot.GetOutputPort("waypoint"))
+        if final is not None or gaps is not None:
+            self.add_schema(MoveToConfiguration(robot, gain=CONFIGURE_GAIN),
+                            "move_to_configuration", position=self.position,
+                            target=pilot.GetOutputPort("configuration"),
+                            gain_scale=pilot.GetOutputPort("configuration_gain"))
         for output, name, port in (
                 ("noise_gain", "noise", "extra_gain"),
                 ("avoid_past_gain", "avoid_past", "extra_gain"),
@@ -205,6 +225,50 @@ class Wiring:
             if name in self.systems:
                 self.builder.Connect(pilot.GetOutputPort(output),
                                      self.systems[name].GetInputPort(port))
+
+    def final_pose(self) -> FinalPose | None:
+        """For a confined goal (`confinement.is_confined`, decided once: the
+        obstacles are static), a collision-free final pose by inverse kinematics
+        (`feasibility.ReachProblem`), solved here, before the run, from up to
+        FINAL_SEEDS seeds: the first whose approach is clear, else the one whose
+        way back is longest; else None."""
+        s = self.s
+        influence = s.controller.avoid_obstacles.influence
+        if not self.pilot_on or not is_confined(s.obstacles, s.goal, influence):
+            return None
+        problem = ReachProblem(s.obstacles, s.room.size)
+        idx = self.robot.q_index
+        best = None
+        for seed in range(FINAL_SEEDS):
+            q = problem.solve(s.goal, start=(s.start.base_x, s.start.base_y),
+                              clearance=FINAL_CLEARANCE, seed=seed)
+            if q is None:
+                continue
+            base = (float(q[idx["base_x"]]), float(q[idx["base_y"]]))
+            arm = arm_target(self.robot, q)
+            carry = arm.copy()
+            carry[[ARM_JOINTS.index(n) for n in ("shoulder", "elbow", "wrist_tilt")]] = 0.0
+            approach, clear = problem.approach(
+                q, approach_directions(s.obstacles, s.goal, influence, base),
+                carry=carry, clearance=FINAL_CLEARANCE)
+            back = math.hypot(approach[0] - base[0], approach[1] - base[1])
+            if best is None or back > best[0] + 1e-9 or clear:
+                best = (back, FinalPose(base, tuple(arm.tolist()), approach,
+                                        tuple(carry.tolist())))
+            if clear:
+                break
+        if best is None:
+            self.pilot_events.append(PilotEvent(0.0, "no final pose", "the goal is "
+                                                "confined; inverse kinematics found no "
+                                                "collision-free pose"))
+            return None
+        final = best[1]
+        self.pilot_events.append(PilotEvent(
+            0.0, "final pose", f"the goal is confined (obstacles in range on several "
+            f"sides): a collision-free pose by inverse kinematics, the base at "
+            f"({final.base[0]:.2f}, {final.base[1]:.2f}), its approach from "
+            f"({final.approach[0]:.2f}, {final.approach[1]:.2f})"))
+        return final
 
     def add_move_robot(self):
         """MoveRobot sums the schemas' pseudo-wrenches into rates (eqs. 1-3)."""
