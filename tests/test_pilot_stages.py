@@ -492,17 +492,11 @@ def test_the_timed_motion_is_planned_at_construction_with_plan_first(robot):
     assert calls == [1] and len(pilot.planned_motion.states) == 41
 
 
-def test_the_pilot_holds_the_base_while_it_plans_then_drives_the_motion(robot):
-    """A search that needs 2 checks' budgets after the start: the base command is
-    zero rates (held, on) until the check that finds the motion, then the motion's."""
+def _base_commands(pilot, robot):
+    """The pilot simulated alone to 0.05, 0.15, 0.25 s (the base at the origin, the
+    goal 3 m off): its base_command at each, and the context."""
     from pydrake.systems.analysis import Simulator
 
-    from mmdrake.pilot.supervisor import Pilot
-
-    search = Search(state_module.PRESTART_PLAN + 2 * state_module.PLAN_BUDGET,
-                    straight_motion())
-    pilot = Pilot(PilotConfig(), robot, GOAL, motion_plan=lambda: search)
-    assert pilot.planned_motion is None
     simulator = Simulator(pilot)
     context = simulator.get_mutable_context()
     pilot.GetInputPort("position").FixValue(context, np.zeros(robot.nq))
@@ -511,19 +505,25 @@ def test_the_pilot_holds_the_base_while_it_plans_then_drives_the_motion(robot):
     for t in (0.05, 0.15, 0.25):
         simulator.AdvanceTo(t)
         commands.append(list(pilot.GetOutputPort("base_command").Eval(context)))
+    return commands, context
+
+
+def test_the_pilot_holds_the_base_while_it_plans_then_drives_the_motion(robot):
+    """A search that needs 2 checks' budgets after the start: the base command is
+    zero rates (held, on) until the check that finds the motion, then the motion's."""
+    from mmdrake.pilot.supervisor import Pilot
+
+    search = Search(state_module.PRESTART_PLAN + 2 * state_module.PLAN_BUDGET,
+                    straight_motion())
+    pilot = Pilot(PilotConfig(), robot, GOAL, motion_plan=lambda: search)
+    assert pilot.planned_motion is None
+    commands, context = _base_commands(pilot, robot)
     assert commands[0] == commands[1] == [0.0, 0.0, 1.0]
     assert commands[2][2] == 1.0 and commands[2][1] > 0.5
     assert actions(pilot.events(context)) == ["planning", "route"]
     assert pilot.planned_motion is search.motion
     # Simulated again, the same run: what a check sees depends on its number only.
-    again = Simulator(pilot)
-    context = again.get_mutable_context()
-    pilot.GetInputPort("position").FixValue(context, np.zeros(robot.nq))
-    pilot.GetInputPort("goal_distance").FixValue(context, [3.0])
-    repeat = []
-    for t in (0.05, 0.15, 0.25):
-        again.AdvanceTo(t)
-        repeat.append(list(pilot.GetOutputPort("base_command").Eval(context)))
+    repeat, context = _base_commands(pilot, robot)
     assert repeat == commands and actions(pilot.events(context)) == ["planning", "route"]
 
 
