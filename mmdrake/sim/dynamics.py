@@ -18,10 +18,14 @@ robot.SELF_PAIRS touch). The synchro-drive base is driven by forces on its x and
 y joints limited by the wheels' traction; the wheels' heading is a joint with its
 own actuator.
 
-The controller is Drake's InverseDynamicsController with no position or integral
-gain: tau = M(q) kd (v_d - v) + C(q, v) v - tau_g(q), the plant itself its model
-(so it knows the payload): gravity is compensated exactly and each joint's
-velocity error decays at the rate kd until an effort limit is reached. Between
+The controller is a velocity-tracking inverse dynamics controller built from
+Drake's systems: a gain gives the desired acceleration kd (v_d - v) and Drake's
+InverseDynamics turns it into tau = M(q) kd (v_d - v) + C(q, v) v - tau_g(q), the
+plant itself its model (so it knows the payload): gravity is compensated exactly
+and each joint's velocity error decays at the rate kd until an effort limit is
+reached. It is what InverseDynamicsController computes with no position or
+integral gain, without that controller's integrator: the diagram keeps no
+continuous state, so the simulator only takes the plant's discrete steps. Between
 control steps only Drake's C++ systems run (the plant, the controller, the log).
 """
 
@@ -35,7 +39,7 @@ from pydrake.multibody.plant import (
     DiscreteContactApproximation,
 )
 from pydrake.multibody.tree import SpatialInertia, UnitInertia
-from pydrake.systems.controllers import InverseDynamicsController
+from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Multiplexer
 
@@ -123,23 +127,10 @@ class DynamicRobot(Diagram):
             robot.nq, robot.nv, s.control_period, d.time_step, q0))
         reference = builder.AddNamedSystem("rate_reference", RateReference(
             robot, s.control_period, q0))
-        kd = np.zeros(robot.nv)
-        for name in JOINTS:
-            kd[robot.v_index[name]] = VELOCITY_GAIN[name]
-        zero = np.zeros(robot.nq)
-        controller = builder.AddNamedSystem(
-            "velocity_controller", InverseDynamicsController(
-                plant, kp=zero, ki=zero, kd=kd, has_reference_acceleration=False))
         state = plant.get_state_output_port()
         builder.Connect(state, sampler.get_input_port())
         builder.Connect(sampler.get_output_port(), reference.GetInputPort("position"))
-        builder.Connect(state, controller.get_input_port_estimated_state())
-        builder.Connect(reference.get_output_port(),
-                        controller.get_input_port_desired_state())
-        # The plant clips the actuation to its actuators' effort limits.
-        builder.Connect(controller.get_output_port_control(),
-                        plant.get_actuation_input_port())
-        self._logger = self._add_log(builder, controller, reference)
+        self._logger = self._add_controller(builder, reference)
         names = {g: info.name for g, info in geometries.items()}
         names.update({g: ob.name for g, ob in zip(obstacle_ids, s.obstacles, strict=True)})
         self.contacts = builder.AddNamedSystem("contact_meter",
@@ -151,23 +142,39 @@ class DynamicRobot(Diagram):
         builder.ExportOutput(state, "state")
         builder.BuildInto(self)
 
-    def _add_log(self, builder, controller, reference):
-        """A per-step log of the asked and the applied actuation and each
-        actuator's joint velocity error (all in the actuators' order)."""
+    def _add_controller(self, builder, reference):
+        """The velocity controller (the module's docstring) and a per-step log of
+        the asked and the applied actuation and each actuator's joint velocity
+        error (all in the actuators' order); returns the log."""
         plant, robot = self.plant, self.robot
         n = robot.nq + robot.nv
         B = plant.MakeActuationMatrix()  # nv x nu, a permutation here
-        pick = np.zeros((robot.nv, 2 * n))
-        pick[:, robot.nq:n] = np.eye(robot.nv)
-        pick[:, n + robot.nq:] = -np.eye(robot.nv)
+        pick = np.zeros((robot.nv, 2 * n))  # [x; x_d] -> v_d - v
+        pick[:, robot.nq:n] = -np.eye(robot.nv)
+        pick[:, n + robot.nq:] = np.eye(robot.nv)
+        kd = np.zeros(robot.nv)
+        for name in JOINTS:
+            kd[robot.v_index[name]] = VELOCITY_GAIN[name]
         both = builder.AddNamedSystem("state_and_reference", Multiplexer([n, n]))
         builder.Connect(plant.get_state_output_port(), both.get_input_port(0))
         builder.Connect(reference.get_output_port(), both.get_input_port(1))
-        error = builder.AddNamedSystem("rate_error", MatrixGain(B.T @ pick))
+        gain = builder.AddNamedSystem("velocity_gain", MatrixGain(np.diag(kd) @ pick))
+        builder.Connect(both.get_output_port(), gain.get_input_port())
+        dynamics = builder.AddNamedSystem("inverse_dynamics", InverseDynamics(plant))
+        builder.Connect(plant.get_state_output_port(),
+                        dynamics.get_input_port_estimated_state())
+        builder.Connect(gain.get_output_port(),
+                        dynamics.get_input_port_desired_acceleration())
+        asked = builder.AddNamedSystem("actuation", MatrixGain(B.T))
+        builder.Connect(dynamics.get_output_port_generalized_force(),
+                        asked.get_input_port())
+        # The plant clips the actuation to its actuators' effort limits.
+        builder.Connect(asked.get_output_port(), plant.get_actuation_input_port())
+        error = builder.AddNamedSystem("rate_error", MatrixGain(B.T @ -pick))
         builder.Connect(both.get_output_port(), error.get_input_port())
         nu = plant.num_actuators()
         rows = builder.AddNamedSystem("effort_rows", Multiplexer([nu, nu, nu]))
-        builder.Connect(controller.get_output_port_control(), rows.get_input_port(0))
+        builder.Connect(asked.get_output_port(), rows.get_input_port(0))
         builder.Connect(plant.get_net_actuation_output_port(), rows.get_input_port(1))
         builder.Connect(error.get_output_port(), rows.get_input_port(2))
         logger = LogVectorOutput(rows.get_output_port(), builder, self.time_step)

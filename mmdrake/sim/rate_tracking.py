@@ -2,7 +2,7 @@
 joint speeds "used as inputs to a dynamic model to compute the actual joint torques
 required to produce the desired joint speeds").
 
-Two systems around Drake's InverseDynamicsController in mmdrake.sim.dynamics, both
+Two systems around the velocity controller of mmdrake.sim.dynamics, both
 updated at the control period only: the plant's positions sampled for the schemas
 (`PlantSampler`) and the commanded rates held as the controller's desired state
 (`RateReference`). Between control steps nothing written in Python runs.
