@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from mmdrake.tools import scenes
-from mmdrake.tools.bench.common import BenchError, Progress
+from mmdrake.tools.bench.common import DYNAMIC_VARIANT, BenchError, Progress
 from mmdrake.tools.bench.report import fmt, write_report
 from mmdrake.tools.bench.run import PARTS, BenchOptions, bench
 
@@ -115,7 +115,7 @@ def _handle(args) -> int:
     variants = dict(_parse_variant(v) for v in args.variant) if args.variant \
         else {"default": {}}
     if args.dynamics:  # the dynamic mode beside the variants (issue 20)
-        variants["dynamics"] = {"dynamics": {"enabled": True}}
+        variants[DYNAMIC_VARIANT] = {"dynamics": {"enabled": True}}
     if args.write_scene is not None:
         return _write_scene(args, variants)
     opts = _options(args, variants)
@@ -225,7 +225,8 @@ def register_cli(sub) -> None:
                         "side (repeatable; default one variant 'default' = {})")
     p.add_argument("--dynamics", action="store_true",
                    help="add the variant dynamics='{dynamics: {enabled: true}}': the "
-                        "dynamic mode (a MultibodyPlant at a 1 ms step) beside the others")
+                        "dynamic mode (a MultibodyPlant at a 1 ms step) beside the "
+                        "others; the speed part times the paper runs in it too")
     p.add_argument("--workers", type=_positive, metavar="W",
                    help="local processes for the suite (default: every core; 1 runs "
                         "serially in this process)")

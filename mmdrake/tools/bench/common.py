@@ -11,6 +11,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+# The variant `--dynamics` adds: the dynamic mode (issue 20); with it the speed part
+# also times the paper runs in dynamic mode.
+DYNAMIC_VARIANT = "dynamics"
+
 
 class BenchError(Exception):
     """A bad benchmark request, reported as one line."""

@@ -43,8 +43,14 @@ def _speed_targets(rows: list[dict]) -> list[dict]:
     if not fig5:
         return []
     rtf = fig5[0]["plain_rtf"]
-    return [{"target": "fig5 at 100 Hz: >= 50x real time, no recording (issue 19)",
-             "measured": f"{rtf:.0f}x", "met": rtf >= 50}]
+    out = [{"target": "fig5 at 100 Hz: >= 50x real time, no recording (issue 19)",
+            "measured": f"{rtf:.0f}x", "met": rtf >= 50}]
+    dynamic = fig5[0].get("dynamic_rtf")
+    if dynamic is not None:
+        out.append({"target": "fig5 in dynamic mode at a 1 ms plant step: >= 10x real "
+                              "time (issue 20)",
+                    "measured": f"{dynamic:.1f}x", "met": dynamic >= 10})
+    return out
 
 
 def _deadline_targets(mine: list[dict], tag: str) -> list[dict]:
@@ -198,13 +204,17 @@ def _speed_section(rows: list[dict]) -> list[str]:
              "Real-time factor = simulated time / wall time of `simulate` "
              "(building the diagram excluded); with recording: Meshcat "
              "recording during the run, then also its export to HTML.", ""]
+    dynamic = any("dynamic_rtf" in r for r in rows)
     lines += _table(
         ["scenario", "status", "simulated (s)", "RTF", "RTF recording",
-         "RTF recording + export", "HTML (MB)"],
+         "RTF recording + export", "HTML (MB)"]
+        + (["dynamic: status", "simulated (s)", "RTF"] if dynamic else []),
         [[r["scenario"], r["status"], f"{r['simulated_s']:.2f}",
           fmt(r.get("plain_rtf"), ".0f"), fmt(r.get("recording_rtf"), ".0f"),
           fmt(r.get("recording_rtf_with_export"), ".0f"),
           fmt(r.get("html_bytes") and r["html_bytes"] / 1e6, ".1f")]
+         + ([r.get("dynamic_status", "-"), fmt(r.get("dynamic_simulated_s"), ".2f"),
+             fmt(r.get("dynamic_rtf"), ".1f")] if dynamic else [])
          for r in rows])
     return lines + [""]
 

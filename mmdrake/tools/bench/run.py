@@ -8,7 +8,7 @@ import os
 import time
 
 from mmdrake.tools.bench import planner
-from mmdrake.tools.bench.common import load_average, machine_info
+from mmdrake.tools.bench.common import DYNAMIC_VARIANT, load_average, machine_info
 from mmdrake.tools.bench.report import targets
 from mmdrake.tools.bench.speed import sim_speed
 from mmdrake.tools.bench.step_cost import OBSTACLE_COUNTS, step_cost
@@ -70,7 +70,8 @@ def bench(opts: BenchOptions, progress=None) -> dict:
                                         batch=opts.batch, variants=opts.variants,
                                         progress=progress)
     if "speed" in opts.parts:
-        report["sim_speed"] = sim_speed(repeats=opts.repeats, progress=progress)
+        report["sim_speed"] = sim_speed(repeats=opts.repeats, progress=progress,
+                                        dynamic=DYNAMIC_VARIANT in opts.variants)
     if "suite" in opts.parts:
         report["suite"] = _suite(opts, progress)
     if planner.PART in opts.parts:

@@ -3,6 +3,7 @@ recording (`mmdrake.sim.recording`)."""
 
 from __future__ import annotations
 
+import dataclasses
 import statistics
 import tempfile
 import time
@@ -34,14 +35,16 @@ def _recorded(built) -> tuple:
     return result, time.perf_counter() - t0, size
 
 
-def _simulate_once(path: Path, record: bool) -> dict:
+def _simulate_once(path: Path, record: bool, dynamic: bool = False) -> dict:
     """One run of the scenario at `path`: its wall time, with the recording's export
-    when `record`."""
+    when `record`, in dynamic mode (at its default plant step) when `dynamic`."""
     from mmdrake.sim.builder import build_diagram
     from mmdrake.sim.loading import load_scenario
     from mmdrake.sim.session import simulate
 
     s = load_scenario(path)
+    if dynamic:
+        s = dataclasses.replace(s, dynamics=dataclasses.replace(s.dynamics, enabled=True))
     out = {"scenario": s.name, "recording": record}
     if not record:
         built = build_diagram(s, source=str(path))
@@ -60,12 +63,16 @@ def _simulate_once(path: Path, record: bool) -> dict:
     return out
 
 
-def _speed_columns(path: Path, record: bool, repeats: int) -> dict:
-    """The row's columns for one mode (plain or recording): medians of `repeats` runs."""
-    runs = [_simulate_once(path, record) for _ in range(repeats)]
+def _speed_columns(path: Path, record: bool, repeats: int, dynamic: bool = False) -> dict:
+    """The row's columns for one mode (plain, recording or dynamic): medians of
+    `repeats` runs."""
+    runs = [_simulate_once(path, record, dynamic) for _ in range(repeats)]
     wall = statistics.median(r["wall_s"] for r in runs)
     total = statistics.median(r["total_s"] for r in runs)
     sim = runs[0]["simulated_s"]
+    if dynamic:
+        return {"dynamic_status": runs[0]["status"], "dynamic_simulated_s": sim,
+                "dynamic_wall_s": wall, "dynamic_rtf": sim / wall if wall > 0 else None}
     key = "recording" if record else "plain"
     row = {"status": runs[0]["status"], "simulated_s": sim, "steps": runs[0]["steps"],
            f"{key}_wall_s": wall, f"{key}_rtf": sim / wall if wall > 0 else None}
@@ -77,9 +84,10 @@ def _speed_columns(path: Path, record: bool, repeats: int) -> dict:
 
 
 def sim_speed(paths=None, *, repeats: int = 3, recording: bool = True,
-              progress=None) -> list[dict]:
+              dynamic: bool = False, progress=None) -> list[dict]:
     """Real-time factor of each paper scenario (median of `repeats` runs each),
-    without and (when `recording`) with the HTML recording."""
+    without and (when `recording`) with the HTML recording, and (when `dynamic`)
+    in dynamic mode without recording."""
     paths = paper_scenarios() if paths is None else [Path(p) for p in paths]
     rows = []
     for i, path in enumerate(paths):
@@ -88,5 +96,7 @@ def sim_speed(paths=None, *, repeats: int = 3, recording: bool = True,
         row = {"scenario": path.stem}
         for record in ((False, True) if recording else (False,)):
             row.update(_speed_columns(path, record, repeats))
+        if dynamic:
+            row.update(_speed_columns(path, False, repeats, dynamic=True))
         rows.append(row)
     return rows
