@@ -173,13 +173,17 @@ def test_bad_numbers_rejected_by_the_parser(argv, capsys):
     assert "Traceback" not in capsys.readouterr().err
 
 
-def test_unreachable_scheduler_is_one_line(capsys, tmp_path, monkeypatch):
+@pytest.mark.parametrize("out", [None, "given/bench"], ids=["default-out", "given-out"])
+def test_unreachable_scheduler_is_one_line_and_makes_no_folder(out, capsys, tmp_path,
+                                                                monkeypatch):
     monkeypatch.setattr(suite, "CONNECT_TIMEOUT", "1s")
+    monkeypatch.chdir(tmp_path)
     code = main(["bench", "--only", "suite", "--scenes", "1", "--k", "0",
-                 "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path)])
+                 "--scheduler", "tcp://127.0.0.1:9", *(["--out", out] if out else [])])
     err = capsys.readouterr().err
     assert code == 2 and "cannot connect to the Dask scheduler" in err
     assert len(err.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []  # neither out/bench/ nor given/bench/
 
 
 def test_a_crashed_run_is_one_bench_error():

@@ -207,6 +207,40 @@ def test_bench_errors_name_the_option(args, message, tmp_path, capsys, monkeypat
     assert err.startswith(f"mmdrake bench: error: {message}") and err.count("\n") == 1, err
 
 
+@pytest.mark.parametrize("args, head", [
+    (["run", "--goal", "3", "1"], "mmdrake run: error: argument --goal: expected 3"),
+    (["run", "--goal", "nan", "1", "0.6"], "mmdrake run: error: argument --goal: must "
+                                           "be a finite number, got 'nan'"),
+    (["run", "--goal", "1e400", "1", "0.6"], "mmdrake run: error: argument --goal: "
+                                             "must be a finite number, got '1e400'"),
+    (["run", "--duration", "abc"], "mmdrake run: error: argument --duration: expected "
+                                   "a number, got 'abc'"),
+    (["run", "--poses", "two"], "mmdrake run: error: argument --poses: invalid int"),
+    (["bench", "--scenes", "-1"], "mmdrake bench: error: argument --scenes: must be at "
+                                  "least 1, got -1"),
+    (["bench", "--k", "-3"], "mmdrake bench: error: argument --k: must be at least 0"),
+    (["bench", "--workers", "abc"], "mmdrake bench: error: argument --workers: "
+                                    "expected an integer, got 'abc'"),
+    (["bench", "--families", "nosuch"], "mmdrake bench: error: argument --families: "
+                                        "invalid choice: 'nosuch'"),
+    (["symbolic", "--what", "nosuch"], "mmdrake symbolic: error: argument --what: "
+                                       "invalid choice: 'nosuch'"),
+    (["nosuch"], "mmdrake: error: argument COMMAND: invalid choice: 'nosuch'"),
+    ([], "mmdrake: error: the following arguments are required: COMMAND"),
+], ids=["goal_two_values", "goal_nan", "goal_1e400", "duration_abc", "poses_two",
+        "bench_scenes", "bench_k", "bench_workers", "bench_families", "symbolic_what",
+        "no_such_command", "no_command"])
+def test_a_bad_option_is_one_line(args, head, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as e:
+        cli.main(args)
+    err = capsys.readouterr().err
+    assert e.value.code == 2, err
+    assert err.startswith(head) and err.count("\n") == 1, err
+    assert "--help" in err and "usage:" not in err
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_symbolic_out_a_folder_names_the_folder(tmp_path, capsys):
     assert cli.main(["symbolic", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err

@@ -88,6 +88,98 @@ def test_a_signal_during_the_imports(signum, delay, tmp_path):
     _check(rc, err, signum, out, before)
 
 
+_HEAVY = ("numpy", "pydrake")
+
+
+def _imported(pid: int) -> set[str]:
+    """Which of numpy and pydrake the process has loaded (its mapped libraries)."""
+    try:
+        maps = Path(f"/proc/{pid}/maps").read_text()
+    except OSError:
+        return set(_HEAVY)
+    return {m for m in _HEAVY if m in maps}
+
+
+def _signal_at_first_catch(proc, signum) -> bool:
+    """Sends `signum` as soon as the command catches SIGTERM; true if it had not
+    loaded numpy or pydrake yet."""
+    deadline = time.monotonic() + 60
+    while not _catches(proc.pid, signal.SIGTERM):
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "the command never got ready"
+    early = not _imported(proc.pid)
+    proc.send_signal(signum)
+    return early
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_the_moment_the_handlers_are_in(signum, tmp_path):
+    """Each trial sends the signal the moment the command catches it: every trial
+    ends in one line, and one at least lands before numpy and pydrake are loaded
+    (a window of a tenth of a second of the command's own time, however loaded the
+    machine; the trial is told by the libraries mapped when the signal is sent)."""
+    early = 0
+    for trial in range(5):
+        out = tmp_path / f"fresh{trial}"
+        proc = _start(["run", str(FIG4), "--out", str(out), "--duration", "20",
+                       "--no-html"], tmp_path)
+        early += _signal_at_first_catch(proc, signum)
+        _, err = proc.communicate(timeout=60)
+        _check(proc.returncode, err, signum, out, None)
+        if early:
+            break
+    assert early, "no trial's signal landed before the imports"
+
+
+# The console script's own lines (pyproject's [project.scripts] entry) or `python -m
+# mmdrake`, with the signal raised at the first import of `sys.argv[2]`: where a
+# signal arriving during the command line's own imports lands, at a certain moment.
+_TRAPPED = textwrap.dedent("""
+    import importlib, runpy, signal, sys, tomllib
+    from pathlib import Path
+    entry, trap, signum, root = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4]
+    class Trap:
+        def find_spec(self, name, path=None, target=None):
+            if name == trap:
+                sys.meta_path.remove(self)
+                signal.raise_signal(signum)
+    sys.meta_path.insert(0, Trap())
+    sys.argv = ["mmdrake", *sys.argv[5:]]
+    if entry == "-m":
+        runpy.run_module("mmdrake", run_name="__main__", alter_sys=True)
+    script = tomllib.loads(Path(root, "pyproject.toml").read_text())["project"]
+    module, _, function = script["scripts"]["mmdrake"].partition(":")
+    sys.exit(getattr(importlib.import_module(module), function)())
+""")
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize("trap", ["mmdrake.tools", "mmdrake.tools.run_parser"])
+@pytest.mark.parametrize("entry", ["script", "-m"])
+def test_a_signal_during_the_command_lines_imports(entry, trap, signum, tmp_path):
+    """The entry's first lines catch the signals, before it imports the command line
+    (and through it numpy and pydrake)."""
+    out = tmp_path / "fresh"
+    proc = _start([entry, trap, str(int(signum)), str(ROOT), "run", str(FIG4),
+                   "--out", str(out), "--no-html"], tmp_path, code=_TRAPPED)
+    _, err = proc.communicate(timeout=60)
+    _check(proc.returncode, err, signum, out, None)
+    assert "pydrake" not in err
+
+
+def test_the_console_script_enters_through_the_first_lines():
+    """`mmdrake` (pyproject's script) and `python -m mmdrake` are the same entry."""
+    import tomllib
+
+    import mmdrake.__main__ as entry
+
+    scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts == {"mmdrake": "mmdrake.__main__:main"}
+    head = (ROOT / "mmdrake" / "__main__.py").read_text().split("def main", 1)[0]
+    assert "from mmdrake" not in head and "import mmdrake" not in head
+    assert callable(entry.main)
+
+
 _SLOW_RUN = textwrap.dedent("""
     import sys, time
     from pathlib import Path
@@ -143,6 +235,37 @@ def test_a_signal_while_writing_the_outputs(signum, fresh, tmp_path):
     marker = tmp_path / "writing"
     proc = _start([str(marker), "run", str(FIG4), "--out", str(out), "--duration", "1",
                    "--no-html", "--no-svg"], tmp_path, code=_SLOW_FIGURE)
+    rc, err = _interrupt(proc, signum, 0.0, ready=marker.exists)
+    _check(rc, err, signum, out, before)
+    if fresh:
+        assert not out.parent.exists()
+
+
+_SLOW_BENCH = textwrap.dedent("""
+    import sys, time
+    from pathlib import Path
+    from mmdrake.tools import cli
+    from mmdrake.tools.bench import run
+    def slow(*args, **kw):
+        Path(sys.argv[1]).touch()
+        time.sleep(60)
+    run.step_cost = slow
+    sys.exit(cli.main(sys.argv[2:]))
+""")
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize("fresh", [False, True], ids=["over-previous", "new-folder"])
+def test_a_signal_during_the_bench(signum, fresh, tmp_path):
+    """`mmdrake bench` makes its --out only to write the report in it."""
+    out = tmp_path / "out" / "bench"
+    before = None
+    if not fresh:
+        out.parent.mkdir()
+        before = _previous_outputs(out)
+    marker = tmp_path / "benching"
+    proc = _start([str(marker), "bench", "--only", "step", "speed", "--out", str(out)],
+                  tmp_path, code=_SLOW_BENCH)
     rc, err = _interrupt(proc, signum, 0.0, ready=marker.exists)
     _check(rc, err, signum, out, before)
     if fresh:

@@ -83,7 +83,7 @@ def test_wheel_holds_the_model_the_scenarios_and_the_command(wheel):
                for n in names if n.startswith("mmdrake/scenarios/")}
     assert shipped == SCENARIOS
     assert not any(n.startswith(("tests/", "bench/", "examples/")) for n in names)
-    assert "mmdrake = mmdrake.tools.cli:main" in entry_points
+    assert "mmdrake = mmdrake.__main__:main" in entry_points
 
 
 def test_installed_wheel_runs_a_shipped_scenario_by_name(installed, tmp_path):

@@ -22,7 +22,7 @@ from pathlib import Path
 
 from mmdrake.tools import signals
 from mmdrake.tools.progress import Progress
-from mmdrake.tools.run_parser import Formatter, add_run_parser, wrap
+from mmdrake.tools.run_parser import Formatter, Parser, add_run_parser, wrap
 
 # Modules that add their own subcommand through `register_cli(subparsers)`.
 _SUBCOMMAND_MODULES = ("mmdrake.tools.symbolic", "mmdrake.tools.bench")
@@ -254,7 +254,7 @@ def _run(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from mmdrake import __version__
 
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="mmdrake",
         description=wrap(
             "Reactive control for mobile manipulation (Cameron, MacKenzie, Ward, Arkin "

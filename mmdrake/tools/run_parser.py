@@ -33,6 +33,17 @@ class Formatter(argparse.RawDescriptionHelpFormatter):
         super().__init__(prog, max_help_position=30)
 
 
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line: `mmdrake <command>: error:
+    <message naming the option>`, exit status 2. Its subcommands' parsers are of
+    this class too (argparse makes them of the parent's class)."""
+
+    def error(self, message: str):
+        message = " ".join(message.split())
+        self.exit(2, f"{self.prog}: error: {message} ({self.prog} --help lists the "
+                     "options)\n")
+
+
 def wrap(text: str) -> str:
     return textwrap.fill(text, width=min(88, shutil.get_terminal_size().columns - 2))
 

@@ -4,6 +4,8 @@ summary."""
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import shlex
 import sys
 from pathlib import Path
@@ -111,6 +113,33 @@ def _options(args, variants: dict) -> BenchOptions:
     return opts
 
 
+def _check_out(out: Path) -> None:
+    """Fails when the report could not be written in `out`, without leaving it made:
+    the folders missing are made and removed at once (the report makes them again)."""
+    from mmdrake.outputs.files import signals_held
+
+    if out.exists() and not out.is_dir():
+        raise BenchError(f"--out {out}: is a file, not a folder")
+    missing = []
+    folder = out
+    while not folder.exists() and folder != folder.parent:
+        missing.append(folder)
+        folder = folder.parent
+    with signals_held():
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise BenchError(f"--out {out}: cannot write the report to {out}: "
+                             f"{e.strerror or e}") from None
+        finally:
+            for made in missing:
+                with contextlib.suppress(OSError):
+                    made.rmdir()
+    if not os.access(out if out.exists() else folder, os.W_OK | os.X_OK):
+        raise BenchError(f"--out {out}: cannot write the report to {out}: "
+                         "permission denied")
+
+
 def _handle(args) -> int:
     variants = dict(_parse_variant(v) for v in args.variant) if args.variant \
         else {"default": {}}
@@ -120,11 +149,7 @@ def _handle(args) -> int:
         return _write_scene(args, variants)
     opts = _options(args, variants)
     out = Path(args.out) if args.out else DEFAULT_OUT
-    try:  # fail before the benchmark, not after it
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise BenchError(f"--out {out}: cannot write the report to {out}: "
-                         f"{e.strerror or e}") from None
+    _check_out(out)  # fail before the benchmark; the folder is made when written
     progress = Progress()
     report = bench(opts, progress=progress)
     progress.done()
