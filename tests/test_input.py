@@ -72,9 +72,13 @@ CASES = {
     "too_many_steps": (GOOD.replace("duration: 1.0", "duration: 500") +
                        "control_period: 0.001\n", "duration", "at most 200000"),
     "duration_1e9": (GOOD.replace("duration: 1.0", "duration: 1.0e9"), "duration",
-                     "at most 1e+06 in magnitude (limits.MAX_NUMBER), got 1000000000.0"),
+                     "at most 1000 s (limits.MAX_DURATION), got 1e+09"),
     "duration_1e9_plain": (GOOD.replace("duration: 1.0", "duration: 1e9"), "duration",
-                           "at most 1e+06 in magnitude"),
+                           "at most 1000 s (limits.MAX_DURATION)"),
+    "period_1e9": (GOOD + "control_period: 1e9\n", "control_period",
+                   "[0.0001, 0.1] s (limits.MIN/MAX_CONTROL_PERIOD), got 1e+09"),
+    "gain_1e9": (GOOD + "controller: {move_to_goal: {gain: 1e9}}\n",
+                 "controller.move_to_goal.gain", "at most 1e+06 in magnitude"),
     "duration_5000": (GOOD.replace("duration: 1.0", "duration: 5000"), "duration",
                       "at most 1000 s (limits.MAX_DURATION), got 5000"),
     "influence_100_m": (GOOD + "controller: {avoid_obstacles: {influence: 100.0}}\n",
@@ -174,7 +178,8 @@ def test_not_utf8(tmp_path, capsys):
 @pytest.mark.parametrize("args, message", [
     (["--goal", "4.2", "0.8", "0.3"], "--goal 4.2 0.8 0.3: z = 0.3 m is below 0.445 m"),
     (["--goal", "9", "0.8", "0.5"], "--goal 9 0.8 0.5: (9, 0.8) is outside the room"),
-    (["--duration", "1e9"], "--duration 1e+09: must be at most 1e+06 in magnitude"),
+    (["--duration", "1e9"], "--duration 1e+09: must be positive and at most 1000 s "
+                            "(limits.MAX_DURATION), got 1e+09"),
     (["--duration", "5000"], "--duration 5000: must be positive and at most 1000 s"),
     (["--seed", BIG], "--seed 9999"),
 ])
@@ -247,6 +252,17 @@ def test_symbolic_out_a_folder_names_the_folder(tmp_path, capsys):
     assert err == (f"mmdrake: error: mmdrake symbolic: --out: {tmp_path} is a folder; "
                    "name a file\n")
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("out, problem", [
+    ("/dev/null/x.c", "cannot write /dev/null/x.c: /dev/null is not a folder"),
+    ("/proc/no/such/x.c", "cannot write /proc/no/such/x.c: No such file"),
+], ids=["under-a-device", "under-proc"])
+def test_symbolic_out_that_cannot_be_written_names_it(out, problem, capsys):
+    assert cli.main(["symbolic", "--out", out]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"mmdrake: error: mmdrake symbolic: --out: {problem}"), err
+    assert err.count("\n") == 1, err
 
 
 # ---------------------------------------------------------------- valid input

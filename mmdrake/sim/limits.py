@@ -12,6 +12,9 @@ MAX_DEPTH = 32  # levels of nesting in a document
 MAX_STRING = 10_000  # characters in one string (the description included)
 MAX_NUMBER = 1.0e6  # the magnitude of any number (m, s, gains, ...)
 MAX_SEED = 2**32 - 1  # the largest seed
+# Fields whose own, tighter limit (checked by `mmdrake.sim.validate`) is reported
+# instead of MAX_NUMBER's for a finite number past it.
+OWN_LIMIT_FIELDS = ("duration", "control_period")
 
 MAX_ROOM_SIDE = 200.0  # m; a side of the room
 # The pilot's navigator keeps a grid of 0.05 m cells over the room (its memory grows

@@ -92,14 +92,15 @@ def _check_number(value, schema, path: str, source: str):
             value, numbers.Integral if schema is int else numbers.Real):
         raise ScenarioError(source, path, f"expected {kind}, got {shorten(value)}")
     limit = limits.MAX_SEED if schema is int else limits.MAX_NUMBER
+    own_limit = path in limits.OWN_LIMIT_FIELDS  # checked by validate, with its name
     try:
         number = int(value) if schema is int else float(value)
     except OverflowError:  # an integer past a float's range
-        number = limit * 2
+        number, own_limit = limit * 2, False
     if isinstance(number, float) and not math.isfinite(number):
         raise ScenarioError(source, path, f"must be a finite number, got "
                             f"{shorten(value)}")
-    if abs(number) > limit:
+    if abs(number) > limit and not own_limit:
         name, shown = ("SEED", str(limit)) if schema is int else ("NUMBER", f"{limit:g}")
         raise ScenarioError(source, path, f"must be at most {shown} in magnitude "
                             f"(limits.MAX_{name}), got {shorten(value)}")

@@ -57,7 +57,8 @@ def _all_floats_finite(obj, path: str, source: str):
             _all_floats_finite(v, f"{path}[{i}]", source)
     elif isinstance(obj, float):
         _require(math.isfinite(obj), source, path, f"must be a finite number, got {obj}")
-        _require(abs(obj) <= limits.MAX_NUMBER, source, path,
+        _require(abs(obj) <= limits.MAX_NUMBER or path in limits.OWN_LIMIT_FIELDS,
+                 source, path,
                  f"must be at most {limits.MAX_NUMBER:g} in magnitude, got {obj:g}")
 
 

@@ -7,8 +7,9 @@ plays offline in any browser), the paper-style figures as PNG and the system dia
 as SVG. Every output is written to a temporary file and renamed only when the whole
 set is ready, so a run that fails or is interrupted leaves no file half-written
 (and the previous run's files untouched). SIGINT and SIGTERM end the command at any
-moment, imports included, with exit 130 or 143 and one line (`signals`): this
-module imports pydrake only once the handlers are in place.
+moment with exit 130 or 143 and one line: `mmdrake/__main__.py` (the command's
+entry) catches them before it imports this module, and `main` hands them to
+`signals` before it imports pydrake.
 """
 
 from __future__ import annotations

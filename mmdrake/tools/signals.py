@@ -1,10 +1,12 @@
 """SIGINT and SIGTERM at any moment: exit 130 or 143 and one line, no traceback.
 
-`install` is the first thing the command does, before it imports pydrake (which
-takes a second or more): from then on either signal raises `Interrupted` (a
-KeyboardInterrupt) in the main thread, which unwinds through the outputs'
-clean-up (`mmdrake.outputs.files.OutputSet`) to the command's one line; any
-other exception after a signal is reported as the interrupt (`received`).
+`mmdrake/__main__.py` catches both signals at the command's first line (exit at
+once, with this module's line); `install`, the first thing `tools.cli.main` does,
+before it imports pydrake (which takes a second or more), takes over: from then on
+either signal raises `Interrupted` (a KeyboardInterrupt) in the main thread, which
+unwinds through the outputs' clean-up (`mmdrake.outputs.files.OutputSet`) to the
+command's one line; any other exception after a signal is reported as the
+interrupt (`received`).
 This module imports nothing heavy.
 """
 

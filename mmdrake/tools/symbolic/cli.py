@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 from mmdrake.core.robot import TIP_FRAME
+from mmdrake.tools import signals
 from mmdrake.tools.symbolic.common import LANGS, WHATS, UnknownNameError
 from mmdrake.tools.symbolic.model import SymbolicRobot
 from mmdrake.tools.symbolic.printing import default_function_name, render
@@ -53,6 +54,21 @@ def register_cli(sub) -> None:
     p.set_defaults(func=_cli)
 
 
+def _check_out(path: Path) -> None:
+    """Fails before the derivation when `path` could not be written."""
+    from mmdrake.sim.config import ScenarioError
+
+    if path.is_dir():
+        raise ScenarioError("mmdrake symbolic", "--out", f"{path} is a folder; "
+                            "name a file")
+    folder = path.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir():
+        raise ScenarioError("mmdrake symbolic", "--out", f"cannot write {path}: "
+                            f"{folder} is not a folder")
+
+
 def _cli(args) -> int:
     from mmdrake.outputs.files import write_text
     from mmdrake.sim.config import ScenarioError
@@ -72,9 +88,8 @@ def _cli(args) -> int:
                             f"{args.name!r} is not a C/Python identifier")
     if not all(math.isfinite(v) for v in args.offset or ()):
         raise ScenarioError("mmdrake symbolic", "--offset", "must be finite numbers")
-    if args.out and Path(args.out).is_dir():
-        raise ScenarioError("mmdrake symbolic", "--out", f"{args.out} is a folder; "
-                            "name a file")
+    if args.out:
+        _check_out(Path(args.out))
     try:
         d = robot.derive(args.what, args.frame, args.offset)
     except UnknownNameError as e:
@@ -82,7 +97,13 @@ def _cli(args) -> int:
     frame = None if args.what in ("mass-matrix", "gravity") else args.frame
     text = render(d, args.lang, args.name or default_function_name(d, frame))
     if args.out:
-        write_text(args.out, text)
+        try:
+            write_text(args.out, text)
+        except OSError as e:
+            if signals.received() is not None:  # what an interrupt became
+                raise
+            raise ScenarioError("mmdrake symbolic", "--out", f"cannot write {args.out}: "
+                                f"{e.strerror or e}") from None
         print(f"wrote {args.out}", file=sys.stderr)
     else:
         sys.stdout.write(text)
