@@ -300,3 +300,22 @@ def test_a_signal_during_the_renames_waits_until_the_whole_set_is_in_place(
     assert len(calls) == 3
     assert sorted(p.name for p in (tmp_path / "new").iterdir()) == ["a.txt", "b.txt",
                                                                     "c.txt"]
+
+
+def test_the_bench_report_is_written_as_one_set(tmp_path, monkeypatch):
+    """An interrupt while the bench writes its report leaves neither its plots nor
+    the folder made for them."""
+    from mmdrake.tools.bench import report
+
+    def plot(rows, path):
+        Path(path).write_bytes(b"png")
+
+    def interrupted(*args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(report, "plot_step_cost", plot)
+    monkeypatch.setattr(report, "markdown", interrupted)
+    out = tmp_path / "out" / "bench"
+    with pytest.raises(KeyboardInterrupt):
+        report.write_report({"step_cost": [{"obstacles": 0}]}, out)
+    assert list(tmp_path.iterdir()) == []

@@ -123,6 +123,11 @@ def _failed_runs(outcomes: list[dict], limit: int) -> list[dict]:
     return failed
 
 
+def has_failures(outcomes: list[dict]) -> bool:
+    """Whether `plot_failures` has a run to draw."""
+    return bool(_failed_runs(outcomes, 1))
+
+
 def plot_failures(outcomes: list[dict], path: Path, limit: int = 24) -> Path | None:
     """A grid of top views of failed or colliding runs; None when there are none."""
     failed = _failed_runs(outcomes, limit)

@@ -1,13 +1,14 @@
 """The benchmark's report: where it stands against the issue's targets, as Markdown
-(REPORT.md) and JSON (report.json) beside its plots, each written atomically."""
+(REPORT.md) and JSON (report.json) beside its plots, written together atomically."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
-from mmdrake.outputs.files import write_json, write_text
+from mmdrake.outputs.files import OutputSet
 from mmdrake.tools.bench import planner
-from mmdrake.tools.bench.plots import plot_failures, plot_step_cost
+from mmdrake.tools.bench.plots import has_failures, plot_failures, plot_step_cost
 from mmdrake.tools.bench.suite import BREAKDOWN
 
 FAILED_ROWS = 60  # failed runs listed in REPORT.md; all of them are in report.json
@@ -386,17 +387,19 @@ def _without_paths(report: dict) -> dict:
 
 
 def write_report(report: dict, out: Path) -> dict:
-    """Writes plots, REPORT.md and report.json into `out`; returns their paths."""
+    """Writes plots, REPORT.md and report.json into `out` as one set (all renamed
+    into place together, or none: `OutputSet`); returns their paths."""
     out = Path(out)
-    written = {}
     plots = {}
-    if report.get("step_cost"):
-        plot_step_cost(report["step_cost"], out / "step_cost.png")
-        plots["step_cost"] = "step_cost.png"
-    if report.get("suite"):
-        if plot_failures(report["suite"]["outcomes"], out / "failures.png"):
+    with OutputSet() as files:
+        if report.get("step_cost"):
+            plot_step_cost(report["step_cost"], files.path(out / "step_cost.png"))
+            plots["step_cost"] = "step_cost.png"
+        if report.get("suite") and has_failures(report["suite"]["outcomes"]):
+            plot_failures(report["suite"]["outcomes"], files.path(out / "failures.png"))
             plots["failures"] = "failures.png"
-    written["markdown"] = write_text(out / "REPORT.md", markdown(report, plots))
-    written["json"] = write_json(out / "report.json", _without_paths(report))
-    written.update({k: out / v for k, v in plots.items()})
-    return written
+        files.path(out / "REPORT.md").write_text(markdown(report, plots))
+        files.path(out / "report.json").write_text(
+            json.dumps(_without_paths(report), indent=2) + "\n")
+    return {"markdown": out / "REPORT.md", "json": out / "report.json",
+            **{k: out / v for k, v in plots.items()}}
