@@ -119,7 +119,7 @@ def test_a_signal_the_moment_the_handlers_are_in(signum, tmp_path):
     (a window of a tenth of a second of the command's own time, however loaded the
     machine; the trial is told by the libraries mapped when the signal is sent)."""
     early = 0
-    for trial in range(5):
+    for trial in range(10):
         out = tmp_path / f"fresh{trial}"
         proc = _start(["run", str(FIG4), "--out", str(out), "--duration", "20",
                        "--no-html"], tmp_path)
