@@ -72,9 +72,13 @@ CASES = {
     "too_many_steps": (GOOD.replace("duration: 1.0", "duration: 500") +
                        "control_period: 0.001\n", "duration", "at most 200000"),
     "duration_1e9": (GOOD.replace("duration: 1.0", "duration: 1.0e9"), "duration",
-                     "at most 1e+06 in magnitude (limits.MAX_NUMBER), got 1000000000.0"),
+                     "at most 1000 s (limits.MAX_DURATION), got 1e+09"),
     "duration_1e9_plain": (GOOD.replace("duration: 1.0", "duration: 1e9"), "duration",
-                           "at most 1e+06 in magnitude"),
+                           "at most 1000 s (limits.MAX_DURATION)"),
+    "period_1e9": (GOOD + "control_period: 1e9\n", "control_period",
+                   "[0.0001, 0.1] s (limits.MIN/MAX_CONTROL_PERIOD), got 1e+09"),
+    "gain_1e9": (GOOD + "controller: {move_to_goal: {gain: 1e9}}\n",
+                 "controller.move_to_goal.gain", "at most 1e+06 in magnitude"),
     "duration_5000": (GOOD.replace("duration: 1.0", "duration: 5000"), "duration",
                       "at most 1000 s (limits.MAX_DURATION), got 5000"),
     "influence_100_m": (GOOD + "controller: {avoid_obstacles: {influence: 100.0}}\n",
@@ -174,7 +178,8 @@ def test_not_utf8(tmp_path, capsys):
 @pytest.mark.parametrize("args, message", [
     (["--goal", "4.2", "0.8", "0.3"], "--goal 4.2 0.8 0.3: z = 0.3 m is below 0.445 m"),
     (["--goal", "9", "0.8", "0.5"], "--goal 9 0.8 0.5: (9, 0.8) is outside the room"),
-    (["--duration", "1e9"], "--duration 1e+09: must be at most 1e+06 in magnitude"),
+    (["--duration", "1e9"], "--duration 1e+09: must be positive and at most 1000 s "
+                            "(limits.MAX_DURATION), got 1e+09"),
     (["--duration", "5000"], "--duration 5000: must be positive and at most 1000 s"),
     (["--seed", BIG], "--seed 9999"),
 ])
@@ -207,12 +212,57 @@ def test_bench_errors_name_the_option(args, message, tmp_path, capsys, monkeypat
     assert err.startswith(f"mmdrake bench: error: {message}") and err.count("\n") == 1, err
 
 
+@pytest.mark.parametrize("args, head", [
+    (["run", "--goal", "3", "1"], "mmdrake run: error: argument --goal: expected 3"),
+    (["run", "--goal", "nan", "1", "0.6"], "mmdrake run: error: argument --goal: must "
+                                           "be a finite number, got 'nan'"),
+    (["run", "--goal", "1e400", "1", "0.6"], "mmdrake run: error: argument --goal: "
+                                             "must be a finite number, got '1e400'"),
+    (["run", "--duration", "abc"], "mmdrake run: error: argument --duration: expected "
+                                   "a number, got 'abc'"),
+    (["run", "--poses", "two"], "mmdrake run: error: argument --poses: invalid int"),
+    (["bench", "--scenes", "-1"], "mmdrake bench: error: argument --scenes: must be at "
+                                  "least 1, got -1"),
+    (["bench", "--k", "-3"], "mmdrake bench: error: argument --k: must be at least 0"),
+    (["bench", "--workers", "abc"], "mmdrake bench: error: argument --workers: "
+                                    "expected an integer, got 'abc'"),
+    (["bench", "--families", "nosuch"], "mmdrake bench: error: argument --families: "
+                                        "invalid choice: 'nosuch'"),
+    (["symbolic", "--what", "nosuch"], "mmdrake symbolic: error: argument --what: "
+                                       "invalid choice: 'nosuch'"),
+    (["nosuch"], "mmdrake: error: argument COMMAND: invalid choice: 'nosuch'"),
+    ([], "mmdrake: error: the following arguments are required: COMMAND"),
+], ids=["goal_two_values", "goal_nan", "goal_1e400", "duration_abc", "poses_two",
+        "bench_scenes", "bench_k", "bench_workers", "bench_families", "symbolic_what",
+        "no_such_command", "no_command"])
+def test_a_bad_option_is_one_line(args, head, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as e:
+        cli.main(args)
+    err = capsys.readouterr().err
+    assert e.value.code == 2, err
+    assert err.startswith(head) and err.count("\n") == 1, err
+    assert "--help" in err and "usage:" not in err
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_symbolic_out_a_folder_names_the_folder(tmp_path, capsys):
     assert cli.main(["symbolic", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err == (f"mmdrake: error: mmdrake symbolic: --out: {tmp_path} is a folder; "
                    "name a file\n")
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("out, problem", [
+    ("/dev/null/x.c", "cannot write /dev/null/x.c: /dev/null is not a folder"),
+    ("/proc/no/such/x.c", "cannot write /proc/no/such/x.c: No such file"),
+], ids=["under-a-device", "under-proc"])
+def test_symbolic_out_that_cannot_be_written_names_it(out, problem, capsys):
+    assert cli.main(["symbolic", "--out", out]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"mmdrake: error: mmdrake symbolic: --out: {problem}"), err
+    assert err.count("\n") == 1, err
 
 
 # ---------------------------------------------------------------- valid input
