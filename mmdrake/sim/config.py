@@ -57,13 +57,25 @@ class Cylinder:
 
 
 @dataclasses.dataclass
+class ObstaclePath:
+    """A moving obstacle's centre, piecewise linear in time, held before the first
+    time and after the last."""
+
+    times: list[float] = field(default_factory=list)  # s; increasing, at least two
+    positions: list[list[float]] = field(default_factory=list)  # m; the shape's centre [x, y, z] at each time
+
+
+@dataclasses.dataclass
 class Obstacle:
-    """A static obstacle, registered in SceneGraph for signed-distance queries."""
+    """An obstacle, registered in SceneGraph for signed-distance queries: static,
+    or moving with `velocity` or along `path` (one of the two)."""
 
     name: str = ""  # unique, the reports use it (default obstacle_<i>)
     shape: typing.Union[Box, Cylinder, Sphere] = field(default_factory=Box)  # `!Box {size}`, `!Cylinder {radius, length}` or `!Sphere {radius}`
-    position: list[float] = _vec(0.0, 0.0, 0.5)  # m; the shape's centre, world frame
+    position: list[float] = _vec(0.0, 0.0, 0.5)  # m; the shape's centre, world frame (a moving one's at t = 0: with a `path`, set from it)
     color: list[float] = _vec(0.60, 0.42, 0.28, 1.0)  # RGBA in [0, 1]
+    velocity: typing.Optional[list[float]] = None  # m/s; [vx, vy, vz], constant from `position` at t = 0 (moving), or not given
+    path: typing.Optional[ObstaclePath] = None  # moving along a path (not with `velocity`), or not given
 
 
 @dataclasses.dataclass
@@ -204,7 +216,7 @@ class Scenario:
     method: str = "default"  # `paper`: the paper's core alone, `default`: with the extensions and the pilot
     start: Start = field(default_factory=Start)  # the start configuration
     goal: list[float] = _vec(4.2, 0.8, 0.5)  # m; where the gripper tip must go, world frame
-    obstacles: list[Obstacle] = field(default_factory=list)  # static obstacles
+    obstacles: list[Obstacle] = field(default_factory=list)  # static and moving obstacles
     room: Room = field(default_factory=Room)  # the floor
     duration: float = 30.0  # s; the run's time limit
     control_period: float = 0.01  # s; the controller's and integrator's period (100 Hz)
@@ -232,6 +244,20 @@ def extensions_in_use(s: Scenario) -> ExtensionsConfig:
     return ExtensionsConfig(force_steering=0.0, sliding=False, velocity_damper=0.0,
                             avoid_self=0.0, joint_limits=0.0, circulation=0.0,
                             standoff=0.0, unwind=0.0)
+
+
+def is_moving(obstacle: Obstacle) -> bool:
+    """Whether the obstacle moves (a velocity or a path given)."""
+    return obstacle.velocity is not None or obstacle.path is not None
+
+
+def static_obstacles(s: Scenario) -> list[Obstacle]:
+    """The obstacles that do not move: what the pilot plans on before the run."""
+    return [ob for ob in s.obstacles if not is_moving(ob)]
+
+
+def moving_obstacles(s: Scenario) -> list[Obstacle]:
+    return [ob for ob in s.obstacles if is_moving(ob)]
 
 
 def point_in_obstacle(p, obstacle: Obstacle, margin: float = 0.0) -> bool:

@@ -25,6 +25,11 @@ MAX_OBSTACLES = 1000  # obstacles in a scenario
 # Every obstacle within it costs its pairs' signed distances at each step.
 MAX_INFLUENCE = 2.0  # m; controller.avoid_obstacles.influence
 
+# A moving obstacle's pose is a function of time, its path searched at every step.
+MAX_PATH_POINTS = 1000  # points in a moving obstacle's path
+MAX_OBSTACLE_SPEED = 3.0  # m/s; a moving obstacle's speed (a person's brisk walk is 1.5)
+MAX_MOVING_OBSTACLES = 50  # moving obstacles in a scenario
+
 MIN_CONTROL_PERIOD = 1.0e-4  # s
 MAX_CONTROL_PERIOD = 0.1  # s
 MAX_DURATION = 1000.0  # s; simulated time

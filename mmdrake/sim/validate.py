@@ -27,10 +27,12 @@ from mmdrake.sim.config import (
     DampingConfig,
     Scenario,
     ScenarioError,
+    is_moving,
     pilot_on,
     point_in_obstacle,
 )
 from mmdrake.sim.limits import shorten
+from mmdrake.sim.obstacle_motion import ObstacleTrajectory
 
 
 def _require(ok: bool, source: str, path: str, problem: str):
@@ -161,6 +163,10 @@ def _check_obstacles(s: Scenario, source: str):
                      f"'{ob.name}' is used twice (obstacles[{given.get(ob.name)}] and "
                      f"obstacles[{i}])")
             given[ob.name] = i
+    moving = sum(is_moving(ob) for ob in s.obstacles)
+    _require(moving <= limits.MAX_MOVING_OBSTACLES, source, "obstacles",
+             f"{moving} moving obstacles; at most {limits.MAX_MOVING_OBSTACLES} "
+             "(limits.MAX_MOVING_OBSTACLES)")
     for i, ob in enumerate(s.obstacles):
         if not ob.name:
             ob.name = f"obstacle_{i}"
@@ -191,8 +197,48 @@ def _check_obstacle(s: Scenario, i: int, ob, source: str):
         if isinstance(shape, Cylinder):
             _require(shape.length > 0, source, f"{p}.shape.length",
                      f"must be positive, got {shape.length}")
+    if is_moving(ob):
+        _check_motion(s, ob, p, source)
+        return
     _require(not point_in_obstacle(s.goal, ob), source, "goal",
              f"lies inside obstacle '{ob.name}'")
+
+
+def _check_motion(s: Scenario, ob, p: str, source: str):
+    """A moving obstacle: a velocity or a path, not both; a path's times
+    increasing and its points finite, within the room and limits.MAX_PATH_POINTS;
+    its speed at most limits.MAX_OBSTACLE_SPEED; not in dynamic mode."""
+    _require(ob.velocity is None or ob.path is None, source, f"{p}.path",
+             "give a velocity or a path, not both")
+    _require(not s.dynamics.enabled, source, f"{p}.{'path' if ob.path else 'velocity'}",
+             "moving obstacles are not supported in dynamic mode (dynamics.enabled)")
+    top = limits.MAX_OBSTACLE_SPEED
+    if ob.velocity is not None:
+        _finite_vector(ob.velocity, 3, source, f"{p}.velocity")
+        speed = math.hypot(*ob.velocity)
+        _require(speed <= top, source, f"{p}.velocity", f"{speed:g} m/s is faster than "
+                 f"{top:g} m/s (limits.MAX_OBSTACLE_SPEED)")
+        return
+    times, points = ob.path.times, ob.path.positions
+    _require(2 <= len(times) <= limits.MAX_PATH_POINTS, source, f"{p}.path.times",
+             f"needs 2 to {limits.MAX_PATH_POINTS} times (limits.MAX_PATH_POINTS), "
+             f"got {len(times)}")
+    _require(len(points) == len(times), source, f"{p}.path.positions",
+             f"needs one position a time ({len(times)}), got {len(points)}")
+    for j, point in enumerate(points):
+        _finite_vector(point, 3, source, f"{p}.path.positions[{j}]")
+        _require(_inside_room(point, s), source, f"{p}.path.positions[{j}]",
+                 f"({point[0]:g}, {point[1]:g}) is outside the room "
+                 f"[0, {s.room.size[0]:g}] x [0, {s.room.size[1]:g}] (room.size)")
+    for j in range(1, len(times)):
+        dt = times[j] - times[j - 1]
+        _require(dt > 0, source, f"{p}.path.times[{j}]",
+                 f"must be after the one before ({times[j - 1]:g} s), got {times[j]:g}")
+        speed = math.dist(points[j], points[j - 1]) / dt
+        _require(speed <= top, source, f"{p}.path", f"{speed:g} m/s from "
+                 f"{times[j - 1]:g} s to {times[j]:g} s is faster than {top:g} m/s "
+                 "(limits.MAX_OBSTACLE_SPEED)")
+    ob.position = ObstacleTrajectory(ob).position(0.0).tolist()  # where it starts
 
 
 def _check_start(s: Scenario, robot, source: str):

@@ -13,13 +13,12 @@ from collections.abc import Sequence
 import numpy as np
 from pydrake.geometry import Box as DrakeBox
 from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, SceneGraph
-from pydrake.geometry import Cylinder as DrakeCylinder
-from pydrake.geometry import Sphere as DrakeSphere
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 
 from mmdrake.core.robot import SELF_PAIRS, RobotModel, add_robot
 from mmdrake.sim import config as sc
+from mmdrake.sim.obstacle_motion import MovingObstacles, add_moving_obstacles, drake_shape
 
 
 @dataclasses.dataclass
@@ -31,33 +30,35 @@ class World:
     robot: RobotModel
     robot_geometries: dict
     obstacle_names: dict
+    moving: MovingObstacles | None = None  # the moving obstacles' source, if any
 
 
 def add_world(builder, s: sc.Scenario) -> World:
-    """Adds SceneGraph and the robot's plant with the obstacles and the floor."""
+    """Adds SceneGraph and the robot's plant with the static obstacles and the
+    floor, and the moving obstacles' own source (`obstacle_motion`)."""
     scene_graph = builder.AddSystem(SceneGraph())
     scene_graph.set_name("scene_graph")
     plant = MultibodyPlant(0.0)
     plant.set_name("plant")
     plant.RegisterAsSourceForSceneGraph(scene_graph)
     instance = add_robot(plant)
-    obstacle_ids = add_obstacles(plant, s.obstacles)
+    static = sc.static_obstacles(s)
+    obstacle_ids = add_obstacles(plant, static)
     add_room(plant, s.room)
     plant.Finalize()
     robot = RobotModel(plant, instance)
     robot_geometries = robot.collision_geometries(scene_graph.model_inspector())
-    obstacle_names = {gid: ob.name
-                      for gid, ob in zip(obstacle_ids, s.obstacles, strict=True)}
+    obstacle_names = {gid: ob.name for gid, ob in zip(obstacle_ids, static, strict=True)}
     scene_graph.collision_filter_manager().Apply(self_pair_filter(robot_geometries))
-    return World(plant, scene_graph, robot, robot_geometries, obstacle_names)
-
-
-def _drake_shape(shape):
-    if isinstance(shape, sc.Sphere):
-        return DrakeSphere(shape.radius)
-    if isinstance(shape, sc.Box):
-        return DrakeBox(*shape.size)
-    return DrakeCylinder(shape.radius, shape.length)
+    moving = add_moving_obstacles(builder, scene_graph, sc.moving_obstacles(s))
+    if moving is not None:
+        movers = sc.moving_obstacles(s)
+        obstacle_names.update(zip(moving.geometry_ids, (ob.name for ob in movers),
+                                  strict=True))
+        # Only robot-obstacle pairs are queried: none between obstacles.
+        scene_graph.collision_filter_manager().Apply(
+            CollisionFilterDeclaration().ExcludeWithin(GeometrySet(list(obstacle_names))))
+    return World(plant, scene_graph, robot, robot_geometries, obstacle_names, moving)
 
 
 def add_obstacles(plant: MultibodyPlant, obstacles: Sequence[sc.Obstacle]) -> list:
@@ -65,7 +66,7 @@ def add_obstacles(plant: MultibodyPlant, obstacles: Sequence[sc.Obstacle]) -> li
     ids = []
     for ob in obstacles:
         X_WG = RigidTransform(np.asarray(ob.position, dtype=float))
-        shape = _drake_shape(ob.shape)
+        shape = drake_shape(ob.shape)
         ids.append(plant.RegisterCollisionGeometry(
             plant.world_body(), X_WG, shape, ob.name, CoulombFriction()))
         plant.RegisterVisualGeometry(plant.world_body(), X_WG, shape,
