@@ -110,7 +110,8 @@ def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
     w.add_monitor(RunMonitor(
         world.robot, world.robot_geometries, world.obstacle_names, s.control_period,
         s.stop, influence=s.controller.avoid_obstacles.influence,
-        pilot=sc.pilot_on(s)))
+        pilot=sc.pilot_on(s),
+        moving=frozenset(ob.name for ob in sc.moving_obstacles(s))))
     w.settle_optional_inputs()
     visualizer = None
     if meshcat is not None:

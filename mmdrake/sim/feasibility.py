@@ -206,5 +206,5 @@ def final_configuration(obstacles: Sequence[sc.Obstacle], goal, *, room=(8.0, 8.
 
 def scenario_final_configuration(s: sc.Scenario, **options) -> np.ndarray | None:
     """`final_configuration` for a scenario's obstacles, goal, room and start."""
-    return final_configuration(s.obstacles, s.goal, room=s.room.size,
+    return final_configuration(sc.static_obstacles(s), s.goal, room=s.room.size,
                                start=(s.start.base_x, s.start.base_y), **options)

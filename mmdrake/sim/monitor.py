@@ -21,6 +21,8 @@ from mmdrake.core.robot import DRIVE_SPEED_LIMIT, RATES, RobotModel
 
 REPORT_RADIUS = 2.0  # m: clearances beyond this are logged as this bound
 COARSE_PERIOD = 0.1  # s: how often clearance beyond the influence threshold is sampled
+STILL_SPEED = 0.01  # m/s: a drive slower than this, and
+STILL_RATE = 0.01  # rad/s: arm joints slower than this: the robot stands still
 
 
 class RunMonitor(LeafSystem):
@@ -59,6 +61,12 @@ class RunMonitor(LeafSystem):
 
     Status `stuck` is decided here from the progress window, or, when a pilot runs,
     by the pilot (its `failed` input): the pilot escapes before it gives up.
+    Contacts with moving obstacles (`moving`, their names): each time one comes
+    into contact (signed distance <= 0) with the robot, counted, and apart those
+    where the robot stood still (its commanded drive below STILL_SPEED and its
+    arm's rates below STILL_RATE): `moving_contacts`, a list of (time, part,
+    obstacle, still).
+
     Self-clearance is the smallest distance between the robot's own non-adjacent
     shapes (robot.SELF_PAIRS): exact at every step below
     avoid_static_obstacle.SELF_RANGE, sampled every COARSE_PERIOD above it (the
@@ -67,9 +75,10 @@ class RunMonitor(LeafSystem):
 
     def __init__(self, robot: RobotModel, robot_geometries: dict,
                  obstacle_names: dict, period: float, stop, influence: float,
-                 pilot: bool = False):
+                 pilot: bool = False, moving: frozenset = frozenset()):
         super().__init__()
         self._pilot = pilot
+        self._moving = frozenset(moving)
         self._influence = influence
         self._coarse_every = max(1, round(COARSE_PERIOD / period))
         self._robot_ids = set(robot_geometries)
@@ -113,6 +122,22 @@ class RunMonitor(LeafSystem):
         self._best_time = 0.0
         self._step = 0
         self._coarse = np.inf
+        self.moving_contacts: list[tuple[float, str, str, bool]] = []
+        self._touching: set[str] = set()
+
+    def _moving_contacts(self, context, rates):
+        """Notes each moving obstacle that comes into contact at this step."""
+        prox = self._ports["proximity"].Eval(context)
+        touching = {}
+        for d, part, obstacle in zip(prox.distance, prox.part, prox.obstacle,
+                                     strict=True):
+            if d <= 0.0 and obstacle in self._moving:
+                touching.setdefault(obstacle, part)
+        still = abs(rates[1]) < STILL_SPEED and float(np.max(np.abs(rates[2:]))) < STILL_RATE
+        for obstacle, part in touching.items():
+            if obstacle not in self._touching:
+                self.moving_contacts.append((context.get_time(), part, obstacle, still))
+        self._touching = set(touching)
 
     def _self_clearance(self, prox) -> float:
         distances = prox.self_distance
@@ -200,6 +225,8 @@ class RunMonitor(LeafSystem):
         self.rows["tip"].append(p["tip_position"].Eval(context))
         self.rows["goal_distance"].append(distance)
         self.rows["clearance"].append(self._clearance(context))
+        if self._moving:
+            self._moving_contacts(context, rates)
         self._step += 1
         if self.status is not None:
             return

@@ -207,7 +207,22 @@ def make_report(built: MobileManipulatorDiagram, status: str, traj: dict,
     }
     if s.dynamics.enabled:
         report["dynamics"] = built.integrator.report(traj)
+    if sc.moving_obstacles(s):
+        report.update(moving_contact_fields(built.monitor.moving_contacts))
     return report
+
+
+def moving_contact_fields(contacts) -> dict:
+    """The report's counts of contacts with moving obstacles (each coming into
+    contact once), those with the robot standing still apart."""
+    return {
+        "moving_obstacle_contacts": len(contacts),
+        "moving_obstacle_contacts_standing": sum(1 for *_, still in contacts if still),
+        "moving_obstacle_contacts_moving": sum(1 for *_, still in contacts if not still),
+        "moving_obstacle_contact_log": [
+            {"time": float(t), "part": part, "obstacle": obstacle, "standing_still": still}
+            for t, part, obstacle, still in contacts],
+    }
 
 
 def summary_line(report: dict) -> str:

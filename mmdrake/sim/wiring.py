@@ -187,17 +187,18 @@ class Wiring:
         if not self.pilot_on:
             return
         s, robot = self.s, self.robot
+        static = sc.static_obstacles(s)  # a moving obstacle's start blocks no plan
         waist = robot.q_upper[robot.q_index["waist"]] - JOINT_LIMIT_MARGIN
         room = max(s.room.size)
         start = (s.start.base_x, s.start.base_y, s.start.steer)
         final = self.final_pose()
         target = None if final is None else (*final.approach, final.radius)
-        fps = walls(s.obstacles) if final is None else []
+        fps = walls(static) if final is None else []
         gaps = (lambda motion: gap_spans(motion, fps, s.goal, waist)) if fps else None
         pilot = self.add(Pilot(
             s.pilot, robot, s.goal, progress=s.stop.stuck_progress,
-            navigator=lambda: route_navigator(s.obstacles, room, s.goal, waist),
-            motion_plan=lambda: plan_to_reach(s.obstacles, room, s.goal, start, waist,
+            navigator=lambda: route_navigator(static, room, s.goal, waist),
+            motion_plan=lambda: plan_to_reach(static, room, s.goal, start, waist,
                                               base_target=target),
             initial_events=tuple(self.pilot_events), waist_margin=JOINT_LIMIT_MARGIN,
             final=final, gaps=gaps),
@@ -233,10 +234,11 @@ class Wiring:
         FINAL_SEEDS seeds: the first whose approach is clear, else the one whose
         way back is longest; else None."""
         s = self.s
+        static = sc.static_obstacles(s)
         influence = s.controller.avoid_obstacles.influence
-        if not self.pilot_on or not is_confined(s.obstacles, s.goal, influence):
+        if not self.pilot_on or not is_confined(static, s.goal, influence):
             return None
-        problem = ReachProblem(s.obstacles, s.room.size)
+        problem = ReachProblem(static, s.room.size)
         idx = self.robot.q_index
         best = None
         for seed in range(FINAL_SEEDS):
@@ -249,7 +251,7 @@ class Wiring:
             carry = arm.copy()
             carry[[ARM_JOINTS.index(n) for n in ("shoulder", "elbow", "wrist_tilt")]] = 0.0
             approach, clear = problem.approach(
-                q, approach_directions(s.obstacles, s.goal, influence, base),
+                q, approach_directions(static, s.goal, influence, base),
                 carry=carry, clearance=FINAL_CLEARANCE)
             back = math.hypot(approach[0] - base[0], approach[1] - base[1])
             if best is None or back > best[0] + 1e-9 or clear:

@@ -29,9 +29,12 @@ _SHAPES = {"Sphere": sc.Sphere, "Box": sc.Box, "Cylinder": sc.Cylinder}
 
 
 def obstacles_of(data: dict) -> list[sc.Obstacle]:
-    """The scene's obstacles as scenario dataclasses."""
+    """The scene's static obstacles as scenario dataclasses (a moving one, with a
+    `velocity` or a `path`, blocks no goal for good)."""
     out = []
     for ob in data["obstacles"]:
+        if ob.get("velocity") is not None or ob.get("path") is not None:
+            continue
         fields = {k: v for k, v in ob["shape"].items() if k != "__tag__"}
         shape = _SHAPES[ob["shape"]["__tag__"]](**fields)
         out.append(sc.Obstacle(name=ob["name"], shape=shape, position=ob["position"]))

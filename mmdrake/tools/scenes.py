@@ -61,6 +61,7 @@ from mmdrake.outputs.files import write_text
 from mmdrake.pilot.navigator import BaseMap, Navigator
 from mmdrake.sim import config as sc
 from mmdrake.sim import loading
+from mmdrake.tools import people as crowd
 from mmdrake.tools import scene_structures as structures
 from mmdrake.tools.reachability import (  # noqa: F401 - the suite's checks
     arm_reachable,
@@ -74,7 +75,8 @@ _obstacles = obstacles_of  # the scene's obstacles as dataclasses (its older nam
 
 OPEN_FAMILIES = ("mixed", "spheres", "floor")  # the 8 m room
 CONFINED_FAMILIES = ("shelf", "doorway", "clutter")  # the 8 m room too
-FAMILIES = (*OPEN_FAMILIES, "warehouse", *CONFINED_FAMILIES)
+MOVING_FAMILIES = ("people",)  # the 8 m room, people crossing (`people`)
+FAMILIES = (*OPEN_FAMILIES, "warehouse", *CONFINED_FAMILIES, *MOVING_FAMILIES)
 # Families whose scenes hold fixed structure: their K = 0 scenes differ.
 STRUCTURED_FAMILIES = ("warehouse", "shelf", "doorway")
 _OBSTACLE_KINDS = {"warehouse": "floor", "shelf": "floor", "doorway": "floor",
@@ -275,7 +277,8 @@ def scene_data(seed: int, k: int, family: str = "mixed") -> dict:
     rng = np.random.default_rng([seed, _FAMILY_ID[family]])
     fixed, goal, keep_out = _structure(family, rng, start, goal)
     try:
-        obstacles = _place(rng, k, family, start, goal, fixed, keep_out)
+        obstacles = (_crossing(rng, k, start, steer, goal) if family == "people"
+                     else _place(rng, k, family, start, goal, fixed, keep_out))
     except RuntimeError as e:  # pragma: no cover
         raise RuntimeError(f"seed {seed}: {e}") from None
     room = WAREHOUSE if hall else ROOM
@@ -293,6 +296,16 @@ def scene_data(seed: int, k: int, family: str = "mixed") -> dict:
         "control_period": 0.01,
         "seed": seed,
     }
+
+
+def _crossing(rng, k: int, start, steer: float, goal) -> list[dict]:
+    """The people family's K people, timed by the steering bound to each crossing."""
+    def meet_time(point) -> float:
+        at = {"start": {"base_x": float(start[0]), "base_y": float(start[1]),
+                        "steer": steer}, "goal": [float(point[0]), float(point[1]), 2.0]}
+        return steering_time_lower_bound(at)
+
+    return crowd.crossing_people(rng, k, start, goal, ROOM, meet_time)
 
 
 def scene_name(seed: int, k: int, family: str = "mixed") -> str:
