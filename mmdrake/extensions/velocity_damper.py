@@ -33,6 +33,7 @@ class VelocityDamper(LeafSystem):
         - rates
         - proximity
         - base_command (optional)
+        - obstacle_velocities (optional)
         output_ports:
         - rates
 
@@ -43,11 +44,20 @@ class VelocityDamper(LeafSystem):
     a few millimetres between the wrist and the base). While `base_command` is on
     (its third entry not 0: the pilot driving a planned motion), the steering
     rate is scaled too, so a slowed motion keeps to its path.
+
+    With moving obstacles (`moving_index`: a moving obstacle's geometry id to its
+    place in `obstacle_velocities`, 3 n, m/s), a pair's closing speed is the
+    relative one along its normal: the robot point's plus the obstacle's
+    approach. Only the robot's part is scaled: a robot point closing on an
+    obstacle that approaches faster than allowed is stopped (k = 0), one moving
+    away is not held back.
     """
 
     def __init__(self, robot: RobotModel, robot_geometries: dict, *, rate: float,
-                 margin: float = OBSTACLE_MARGIN, self_margin: float = SELF_MARGIN):
+                 margin: float = OBSTACLE_MARGIN, self_margin: float = SELF_MARGIN,
+                 moving_index: dict | None = None):
         super().__init__()
+        self._moving = {gid.get_value(): i for gid, i in (moving_index or {}).items()}
         self._rate = float(rate)
         self._margin, self._self_margin = float(margin), float(self_margin)
         self._geometries = {gid.get_value(): info for gid, info in robot_geometries.items()}
@@ -66,6 +76,8 @@ class VelocityDamper(LeafSystem):
         self._proximity_port = self.DeclareAbstractInputPort(
             "proximity", AbstractValue.Make(Proximity()))
         self._command = OptionalInput(self.DeclareVectorInputPort("base_command", 3))
+        self._velocities = OptionalInput(self.DeclareVectorInputPort(
+            "obstacle_velocities", 3 * len(self._moving)))
         self.DeclareVectorOutputPort("rates", BasicVector(len(RATES)), self._calc)
 
     def generalized_velocities(self, q, rates) -> np.ndarray:
@@ -100,9 +112,10 @@ class VelocityDamper(LeafSystem):
                 out[n] = velocities[3 * j:3 * j + 3]
         return out
 
-    def scale(self, q, rates, prox: Proximity) -> float:
+    def scale(self, q, rates, prox: Proximity, obstacle_velocities=None) -> float:
         """The largest k in [0, 1] with d_dot(k * rates) >= -rate * (d - margin) for
-        every pair in `prox`, d_dot the rate of change of its signed distance."""
+        every pair in `prox`, d_dot the rate of change of its signed distance
+        (with `obstacle_velocities`, the moving obstacles' part in it fixed)."""
         if not len(prox) and not prox.self_distance:
             return 1.0
         self._kin.set(q)
@@ -119,6 +132,9 @@ class VelocityDamper(LeafSystem):
             closing = -(nx * vx + ny * vy + nz * vz)
             if closing > 0:
                 allowed = max(0.0, self._rate * (d - self._margin))
+                if obstacle_velocities is not None:
+                    allowed = max(0.0, allowed - self._approach(
+                        prox.obstacle_id[i], prox.n_away[i], obstacle_velocities))
                 k = min(k, allowed / closing)
         for i, d in enumerate(prox.self_distance):
             nx, ny, nz = prox.self_normal[i].tolist()
@@ -129,13 +145,23 @@ class VelocityDamper(LeafSystem):
                 k = min(k, allowed / closing)
         return k
 
+    def _approach(self, obstacle_id, n_away, velocities) -> float:
+        """A moving obstacle's speed toward the robot along the pair's normal (0
+        for a static one)."""
+        i = self._moving.get(obstacle_id.get_value())
+        if i is None:
+            return 0.0
+        return float(np.dot(n_away, velocities[3 * i:3 * i + 3]))
+
     def _calc(self, context, output):
         rates = self._rates_port.Eval(context)
         prox = self._proximity_port.EvalAbstract(context).get_value()
         if not prox.distance and not prox.self_distance:
             output.SetFromVector(rates)  # k = 1
             return
-        k = self.scale(self._position_port.Eval(context), rates, prox)
+        velocities = (self._velocities.port.Eval(context)
+                      if self._velocities.has_value(context) else None)
+        k = self.scale(self._position_port.Eval(context), rates, prox, velocities)
         rates[1:] *= k
         if self._command.has_value(context) and self._command.port.Eval(context)[2]:
             rates[0] *= k

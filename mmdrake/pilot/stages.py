@@ -23,6 +23,10 @@ is what each stage does to the schemas. The rules:
 - PLANNING: the base held while the search goes on, PLAN_BUDGET units of work a
   check (counted, not timed: the same run every time); then TIMED, or NOMINAL
   without a motion or after PLAN_PATIENCE.
+- TIMED and TUCKED hand the base to the schemas (YIELD) whenever a moving
+  obstacle approaches within the avoid-moving-obstacle schema's horizon (its
+  `threat`); YIELD resumes the timed motion from the state nearest the base once
+  nothing has approached for RESUME_AFTER.
 - With a final pose (a confined goal, `final_pose`): the timed motion ends at
   the pose's approach, then CONFIGURE, INSERT and REACH (`final_pose`). Through
   a gap between walls the timed motion goes on in TUCKED, the arm tucked (`tuck`).
@@ -72,6 +76,7 @@ FOLLOW_AFTER = 4.0  # s: escaping this long without progress, follow the boundar
 FOLLOW_GOAL_SCALE = 0.3  # (factor): the goal's pull while following the boundary
 FOLLOW_CIRCULATION = 3.0  # (factor): the circulation while following the boundary
 PLAN_PATIENCE = 3.0  # s: the base held this long at most while the timed motion is searched
+RESUME_AFTER = 0.5  # s: nothing approaching this long, a yielded timed motion resumes
 
 @dataclasses.dataclass(frozen=True)
 class SchemaSettings:
@@ -94,7 +99,7 @@ def schema_settings(stage: Stage, final: bool = False) -> SchemaSettings:
     algorithm); the waypoint's pull and the goal's cut on a route; the repulsive
     fields scaled in the final approach; the waist's unwinding switched on; with a
     final pose (`final`), the timed motion and the stages of `final_pose`'s."""
-    if (final and stage == Stage.TIMED) or stage == Stage.TUCKED:
+    if (final and stage in (Stage.TIMED, Stage.YIELD)) or stage == Stage.TUCKED:
         return SchemaSettings(**FINAL_POSE_SETTINGS[Stage.TIMED])
     if stage == Stage.ESCAPING:
         return SchemaSettings(noise_gain=ESCAPE_NOISE, avoid_past_gain=ESCAPE_AVOID_PAST)
@@ -284,6 +289,10 @@ def _timed(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:
     slack) or at its last state; the base is handed back to the schemas when it
     stalls (an arm held against an obstacle stops the damper)."""
     t = r.time
+    if r.threat > 0.0:
+        return _to(s, t, "yield", f"a moving obstacle approaches (threat "
+                   f"{r.threat:.2f}): the timed motion paused, the schemas take the "
+                   "base", stage=Stage.YIELD, route_time=t)
     bx, by = r.base
     i = nearest_state(plans.motion, s.index, bx, by)
     s = dataclasses.replace(s, index=i)
@@ -308,6 +317,22 @@ def _timed(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:
                    f"schemas take the base back, {remaining:.2f} m short of its end",
                    stage=Stage.NOMINAL, best=math.inf, best_time=t)
     return _tuck_switch(s, t, plans)
+
+
+def _yield(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:
+    """The timed motion paused while moving obstacles approach (`route_time`: when
+    one last did); resumed, from the state nearest the base, after RESUME_AFTER
+    without."""
+    t = r.time
+    if r.threat > 0.0:
+        return dataclasses.replace(s, route_time=t), ()
+    if not passed(t - s.route_time, RESUME_AFTER):
+        return s, ()
+    bx, by = r.base
+    i = nearest_state(plans.motion, s.index, bx, by)
+    return _to(s, t, "resume", f"nothing approaching for {RESUME_AFTER:.1f} s: the "
+               f"timed motion resumed, {plans.arc[-1] - plans.arc[i]:.2f} m to its end",
+               stage=Stage.TIMED, index=i, route_time=t, best_time=t)
 
 
 def _tuck_switch(s: PilotState, t: float, plans: Plans) -> Transition:
@@ -385,6 +410,7 @@ def _following(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transit
 
 _BY_STAGE = {Stage.NOMINAL: _nominal, Stage.FINAL: _final, Stage.UNWIND: _unwind,
              Stage.ROUTE: _route, Stage.TIMED: _timed, Stage.TUCKED: _timed,
+             Stage.YIELD: _yield,
              Stage.ESCAPING: _escaping,
              Stage.FOLLOWING: _following, Stage.PLANNING: _planning,
              **FINAL_POSE_STAGES}

@@ -33,6 +33,7 @@ class Stage(enum.IntEnum):
     INSERT = 10  # the base driven straight from the approach to the final pose's place
     REACH = 11  # the goal's pull back on from the final pose, the base held
     TUCKED = 12  # the timed motion through a gap, the arm tucked (`tuck`)
+    YIELD = 13  # the timed motion paused, the base the schemas': a moving obstacle near
 
 
 @dataclasses.dataclass(frozen=True)
@@ -104,6 +105,7 @@ class Reading:
     configuration_error: float = 0.0  # rad: the arm's distance to the final pose's joints
     approach_offset: float = 0.0  # m: the base's distance to the final pose's approach
     final_offset: float = 0.0  # m: the base's distance to the final pose's base
+    threat: float = 0.0  # avoid-moving-obstacle's threat: > 0, a moving obstacle approaches
 
 
 @dataclasses.dataclass(frozen=True)

@@ -25,6 +25,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from mmdrake.core.optional_input import OptionalInput
 from mmdrake.core.robot import DRIVE_SPEED_LIMIT, RobotModel, arm_reach
 from mmdrake.extensions.unwind import waist_detour
 from mmdrake.pilot.commanded_base import hold_command
@@ -57,6 +58,7 @@ class Pilot(LeafSystem):
         input_ports:
         - goal_distance
         - position
+        - threat (optional)
         output_ports:
         - noise_gain
         - avoid_past_gain
@@ -72,8 +74,10 @@ class Pilot(LeafSystem):
         - configuration_gain
         - events
 
-    Inputs: `goal_distance` (1), the end effector's distance to the goal, and
-    `position` (nq). Outputs of size 1, set by the stage (`stages.schema_settings`):
+    Inputs: `goal_distance` (1), the end effector's distance to the goal,
+    `position` (nq), and `threat` (1), the avoid-moving-obstacle schema's (0 when
+    unconnected): above 0, the timed motion yields the base (stage YIELD).
+    Outputs of size 1, set by the stage (`stages.schema_settings`):
     `noise_gain` and `avoid_past_gain`, the escapes' extra gains; `goal_scale`,
     `circulation_scale` and `repulsion_scale`, the scales of the goal's pull, of
     the circulation and of the repulsive fields; `unwind`, the waist's unwinding
@@ -139,6 +143,7 @@ class Pilot(LeafSystem):
         self._events = self.DeclareAbstractState(AbstractValue.Make(tuple(initial_events)))
         self._distance_port = self.DeclareVectorInputPort("goal_distance", 1)
         self._position_port = self.DeclareVectorInputPort("position", robot.nq)
+        self._threat = OptionalInput(self.DeclareVectorInputPort("threat", 1), 0.0)
         self.DeclarePeriodicUnrestrictedUpdateEvent(check_period, 0.0, self._log_events)
         self.DeclarePeriodicDiscreteUpdateEvent(check_period, 0.0, self._update)
         for name in _SETTINGS:
@@ -200,7 +205,7 @@ class Pilot(LeafSystem):
                        goal_distance=float(self._distance_port.Eval(context)[0]),
                        base=(float(bx), float(by)), waist=float(q[self._i_waist]),
                        detour=detour, configuration_error=error, final_offset=offset,
-                       approach_offset=approach)
+                       approach_offset=approach, threat=float(self._threat.value(context)))
 
     def _transition(self, context):
         return step(self.state(context), self._reading(context), self._rules,
@@ -283,7 +288,7 @@ class Pilot(LeafSystem):
         if final is None:
             output.SetFromVector(np.zeros(len(self._i_arm)))
             return
-        carried = stage == Stage.TIMED or (
+        carried = stage in (Stage.TIMED, Stage.YIELD) or (
             stage == Stage.CONFIGURE and self._away(context))
         output.SetFromVector(final.carry if carried and final.carry else final.arm)
 

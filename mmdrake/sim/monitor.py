@@ -133,7 +133,8 @@ class RunMonitor(LeafSystem):
                                      strict=True):
             if d <= 0.0 and obstacle in self._moving:
                 touching.setdefault(obstacle, part)
-        still = abs(rates[1]) < STILL_SPEED and float(np.max(np.abs(rates[2:]))) < STILL_RATE
+        still = (abs(rates[1]) < STILL_SPEED
+                 and float(np.max(np.abs(rates[2:]))) < STILL_RATE)
         for obstacle, part in touching.items():
             if obstacle not in self._touching:
                 self.moving_contacts.append((context.get_time(), part, obstacle, still))

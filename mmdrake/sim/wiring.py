@@ -22,6 +22,8 @@ from mmdrake.core.move_to_goal import MoveToGoal
 from mmdrake.core.noise import Noise
 from mmdrake.core.optional_input import optional_inputs
 from mmdrake.core.robot import ARM_JOINTS, RATES
+from mmdrake.extensions.avoid_moving_obstacle import GAIN as MOVING_GAIN
+from mmdrake.extensions.avoid_moving_obstacle import AvoidMovingObstacle
 from mmdrake.extensions.avoid_self import AvoidSelf
 from mmdrake.extensions.circulation import Circulation
 from mmdrake.extensions.force_steering import ForceSteering, Sliding
@@ -137,6 +139,17 @@ class Wiring:
         if ext.avoid_self > 0:
             self.add_schema(AvoidSelf(world.robot_geometries, gain=ext.avoid_self),
                             "avoid_self", query=self.query, proximity=proximity)
+        self.add_moving_obstacle_schema()
+
+    def add_moving_obstacle_schema(self):
+        """Avoid-moving-obstacle (an extension), with moving obstacles only."""
+        moving = self.world.moving
+        if moving is None or sc.paper_method(self.s):
+            return
+        self.add_schema(AvoidMovingObstacle(
+            self.robot, self.world.robot_geometries, moving.index,
+            self.world.obstacle_names, gain=MOVING_GAIN), "avoid_moving_obstacle",
+            query=self.query, obstacle_velocities=moving.GetOutputPort("velocities"))
 
     def add_posture_and_escape_schemas(self):
         """Joint-limit avoidance (an extension), then noise and avoid-past (2.3)
@@ -212,6 +225,9 @@ class Wiring:
                             "move_to_configuration", position=self.position,
                             target=pilot.GetOutputPort("configuration"),
                             gain_scale=pilot.GetOutputPort("configuration_gain"))
+        if "avoid_moving_obstacle" in self.systems:
+            self.builder.Connect(self.out("avoid_moving_obstacle", "threat"),
+                                 pilot.GetInputPort("threat"))
         for output, name, port in (
                 ("noise_gain", "noise", "extra_gain"),
                 ("avoid_past_gain", "avoid_past", "extra_gain"),
@@ -309,10 +325,15 @@ class Wiring:
                               rates=self.rates).GetOutputPort("rates")
         self.limited = self.rates
         if ext.velocity_damper > 0:
+            moving = world.moving
             damper = self.add(VelocityDamper(
-                robot, world.robot_geometries, rate=ext.velocity_damper),
+                robot, world.robot_geometries, rate=ext.velocity_damper,
+                moving_index=None if moving is None else moving.index),
                 "velocity_damper", position=self.position, rates=self.rates,
                 proximity=proximity)
+            if moving is not None:
+                self.builder.Connect(moving.GetOutputPort("velocities"),
+                                     damper.GetInputPort("obstacle_velocities"))
             if command is not None:
                 self.builder.Connect(command, damper.GetInputPort("base_command"))
             self.rates = damper.GetOutputPort("rates")
