@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from mmdrake.outputs.files import write_json, write_text
-from mmdrake.tools.bench import planner
+from mmdrake.tools.bench import moving, planner
 from mmdrake.tools.bench.plots import plot_failures, plot_step_cost
 from mmdrake.tools.bench.suite import BREAKDOWN
 
@@ -109,7 +109,7 @@ def _variant_targets(mine: list[dict], tag: str) -> list[dict]:
             out.append({"target": f"reach rate at K = {k} >= {goal:.0%} of reachable "
                                   f"scenes (issue 7){tag}",
                         "measured": f"{hit / n:.1%} of {n}", "met": hit / n >= goal})
-    out += _time_targets(mine, tag)
+    out += _time_targets(mine, tag) + moving.targets(mine, tag)
     out += _deadline_targets(mine, tag)
     reached = sum(r["reached"] for r in mine)
     total = sum(r["scenes"] for r in mine)
@@ -348,7 +348,7 @@ def _suite_section(suite: dict, plots: dict) -> list[str]:
              + _SUITE_TEXT, ""]
     lines += _summary_table(suite["summary"])
     lines += _breakdown_section(suite["summary"])
-    lines += _timing_section(suite["summary"])
+    lines += _timing_section(suite["summary"]) + moving.section(suite["summary"])
     lines += _envelope_section(suite.get("envelope"))
     if "failures" in plots:
         lines += ["", f"![failed scenes]({plots['failures']})"]

@@ -16,6 +16,7 @@ import numpy as np
 from mmdrake.core.robot import DRIVE_SPEED_LIMIT
 from mmdrake.sim.config import ScenarioError
 from mmdrake.sim.session import SPEED_STAGES
+from mmdrake.tools import people as crowd
 from mmdrake.tools import scenes
 from mmdrake.tools.bench.common import BenchError
 
@@ -137,6 +138,8 @@ def _run_fields(result, scenario, out: dict, t0: float) -> dict:
         steer_saturated_s=float(np.sum(np.abs(steer) >= 0.99 * limit)
                                 * scenario.control_period),
         breakdown=time_breakdown(r, lower),
+        moving_contacts_moving=r.get("moving_obstacle_contacts_moving"),
+        moving_contacts_standing=r.get("moving_obstacle_contacts_standing"),
         **_step_fields(result, scenario.control_period))
 
 
@@ -155,7 +158,8 @@ def run_scene(task: SceneTask) -> dict:
     out = {"variant": task.variant, "family": task.family, "k": task.k,
            "seed": task.seed, "scene": data["name"], "reachable": reachable,
            "lower_bound_s": lower, "route_lower_bound_s": route_lower,
-           "steer_lower_bound_s": steer_lower}
+           "steer_lower_bound_s": steer_lower,
+           "speed_band": crowd.speed_band(data)}
     t0 = time.perf_counter()
     try:
         scenario = scenes.make_scene(task.seed, task.k, task.family, task.overrides)

@@ -59,7 +59,35 @@ def _cell(variant: str, family: str, k: int, runs: list[dict]) -> dict:
         "min_self_clearance": min(self_clear) if self_clear else None,
         "median_wall_s": statistics.median(o["wall_time"] for o in runs),
         **_timing(runs),
+        **_moving(runs),
     }
+
+
+def _moving(runs: list[dict]) -> dict:
+    """With moving obstacles: the contacts with them while the robot moved and
+    while it stood still, in all and by the scenes' speed band (`people`)."""
+    if not any(o.get("speed_band") for o in runs):
+        return {}
+
+    def counts(group: list[dict]) -> dict:
+        possible = [o for o in group if o["reachable"]]
+        return {
+            "scenes": len(group), "reachable_scenes": len(possible),
+            "reach_rate_reachable": (sum(o["status"] == "reached" for o in possible)
+                                     / len(possible)) if possible else None,
+            "contacts_moving": sum(o.get("moving_contacts_moving") or 0 for o in group),
+            "contacts_standing": sum(o.get("moving_contacts_standing") or 0
+                                     for o in group),
+            "scenes_with_contact": sum(bool(o.get("moving_contacts_moving")
+                                            or o.get("moving_contacts_standing"))
+                                       for o in group),
+            "median_time_ratio": _median(o["ratio"] for o in group
+                                         if o["status"] == "reached"),
+        }
+    bands = sorted({o["speed_band"] for o in runs if o.get("speed_band")})
+    return {"moving": counts(runs),
+            "by_speed_band": {b: counts([o for o in runs if o.get("speed_band") == b])
+                              for b in bands}}
 
 
 def _timing(runs: list[dict]) -> dict:
