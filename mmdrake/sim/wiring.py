@@ -66,6 +66,8 @@ class Wiring:
         self.ext = sc.extensions_in_use(s)
         self.pilot_on = sc.pilot_on(s)
         self.systems: dict[str, LeafSystem] = {}
+        if world.moving is not None:
+            self.systems["moving_obstacles"] = world.moving
         self.schemas: list[LeafSystem] = []
         self.rates = None
         self.position = None

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.patches import Polygon, Rectangle
+from matplotlib.patches import Circle, Polygon, Rectangle
 
 from mmdrake.core.robot import BASE_RADIUS
 from mmdrake.outputs.figures.common import (
@@ -23,6 +23,7 @@ from mmdrake.outputs.figures.common import (
     figure_size,
 )
 from mmdrake.outputs.figures.geometry import hull, outlines
+from mmdrake.sim import config as sc
 
 # Per view: the projected axes, the depth axis and its sign (larger is nearer).
 _PROJECTIONS = {"top": ((0, 1), 2, 1.0),     # seen from above: higher is nearer
@@ -109,6 +110,40 @@ def _draw_top(ax, built, xy_base: np.ndarray, tip: np.ndarray, goal: np.ndarray)
     ax.set_ylabel("y (m)")
 
 
+MOVING_PATH_COLOR = "#c2185b"
+
+
+def _draw_moving(ax, built, t: np.ndarray, idx: np.ndarray) -> None:
+    """Seen from above: each moving obstacle's path over the run (its centre) and
+    its footprint at the drawn poses' times (earlier ones lighter)."""
+    moving = built.systems.get("moving_obstacles")
+    if moving is None or not len(t):
+        return
+    obstacles = sc.moving_obstacles(built.scenario)
+    for n, (ob, trajectory) in enumerate(zip(obstacles, moving.trajectories,
+                                             strict=True)):
+        centre = np.array([trajectory.position(float(s))[:2] for s in t])
+        ax.plot(centre[:, 0], centre[:, 1], ":", color=MOVING_PATH_COLOR, lw=1.6,
+                zorder=3, label="moving obstacle path" if n == 0 else None)
+        if len(centre) > 1:
+            ax.annotate("", xy=centre[-1], xytext=centre[max(0, len(centre) - 10)],
+                        arrowprops=dict(arrowstyle="->", color=MOVING_PATH_COLOR),
+                        zorder=3)
+        for k, i in enumerate(idx):
+            x, y = centre[i]
+            shade = 0.0 if k == len(idx) - 1 else 0.62 - 0.3 * k / max(1, len(idx) - 1)
+            face = _lighten(ob.color, shade)[:3] + (0.6,)
+            shape = ob.shape
+            if hasattr(shape, "radius"):
+                patch = Circle((x, y), shape.radius, facecolor=face, edgecolor="0.3",
+                               lw=0.6, zorder=2)
+            else:
+                sx, sy = shape.size[0], shape.size[1]
+                patch = Rectangle((x - sx / 2, y - sy / 2), sx, sy, facecolor=face,
+                                  edgecolor="0.3", lw=0.6, zorder=2)
+            ax.add_patch(patch)
+
+
 def _draw_front(ax, built, xy_base: np.ndarray, tip: np.ndarray, goal: np.ndarray):
     """Seen from the -y wall: the floor, the end effector's path, the goal."""
     sx, _ = built.scenario.room.size
@@ -156,6 +191,8 @@ def _room_view(result, view: str, poses: int, title: str | None):
     tip = traj["tip"]
     goal = np.asarray(built.scenario.goal, dtype=float)
     (_draw_top if view == "top" else _draw_front)(ax, built, xy_base, tip, goal)
+    if view == "top":
+        _draw_moving(ax, built, traj["t"], idx)
     _label_times(ax, traj["t"], idx, xy_base, tip, view)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
