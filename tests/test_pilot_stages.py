@@ -470,7 +470,7 @@ def test_the_pilot_declares_every_port(robot):
     inputs = {pilot.get_input_port(i).get_name(): pilot.get_input_port(i).size()
               for i in range(pilot.num_input_ports())}
     outputs = {pilot.get_output_port(i).get_name() for i in range(pilot.num_output_ports())}
-    assert inputs == {"goal_distance": 1, "position": robot.nq}
+    assert inputs == {"goal_distance": 1, "position": robot.nq, "threat": 1}
     assert outputs == {"noise_gain", "avoid_past_gain", "goal_scale", "circulation_scale",
                        "repulsion_scale", "unwind", "waypoint", "route_heading",
                        "base_command", "failed", "events", "configuration",
