@@ -10,7 +10,9 @@ contact tau = (d - margin) / u, and a pull on the base of
 gain * (1 - tau / horizon) for tau < horizon (none for what recedes). The push
 leaves the obstacle's way: along n with its part along the obstacle's heading
 mostly taken out, so a robot before a person's path waits, and one past its
-middle hurries on across.
+middle hurries on across. Avoid-static-obstacle still repels a moving obstacle
+by distance as any shape (its query sees it where it is): this schema adds the
+approach to it.
 """
 
 from __future__ import annotations

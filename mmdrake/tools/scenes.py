@@ -24,6 +24,8 @@ Families (what the obstacles are):
   path, none in the door's passage;
 - "clutter": K obstacles as "mixed", strewn anywhere in the rectangle holding the
   start and the goal, grown by 1 m (the suite's --k gives K: 10 and 20).
+- "people": K people (cylinders 0.25 m x 1.7 m) crossing the path at 0.2-0.6 m/s,
+  timed to meet the robot (`people`), no static obstacle.
 (`scene_structures` builds the shelf and the wall, all of axis-aligned boxes.)
 
 Determinism: the start and goal come from `default_rng(seed)` alone, so every K and

@@ -218,7 +218,8 @@ def register_cli(sub) -> None:
                         "(floating), floor (boxes and cylinders on the floor), "
                         "warehouse (a 40 m hall of racks), shelf (the goal inside a "
                         "cubby), doorway (a wall with one door), clutter (K "
-                        "obstacles strewn round the path); default mixed")
+                        "obstacles strewn round the path), people (K people "
+                        "crossing the path); default mixed")
     p.add_argument("--variant", action="append", metavar="NAME=OVERRIDES",
                    help="a controller variant: scenario overrides as a YAML file or "
                         "inline YAML, run over the same scenes and reported side by "
