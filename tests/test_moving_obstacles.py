@@ -246,3 +246,40 @@ def test_the_people_family_leaves_the_other_families_scenes_unchanged():
     assert len(walkers) == 2 and all(0.2 <= people.speed(ob) <= 0.6 for ob in walkers)
     assert scenes.scene_data(5, 1, "people")["obstacles"][0] == walkers[0]
     assert obstacles_of(data) == []  # none static
+
+
+def _tracks(html: str, path: str) -> dict:
+    """The recording's animation tracks (name -> key values) of a Meshcat path."""
+    import base64
+    import re
+
+    msgpack = pytest.importorskip("msgpack")
+    out = {}
+
+    def walk(node):
+        if isinstance(node, dict):
+            if node.get("path") == path and "clip" in node:
+                for track in node["clip"]["tracks"]:
+                    out[track["name"]] = [k["value"] for k in track["keys"]]
+            for v in node.values():
+                walk(v)
+        elif isinstance(node, list):
+            for v in node:
+                walk(v)
+
+    for blob in re.findall(r'[",]([A-Za-z0-9+/=]{200,})"', html):
+        raw = base64.b64decode(blob)
+        if path.encode() in raw:
+            walk(msgpack.unpackb(raw, raw=False, strict_map_key=False))
+    return out
+
+
+def test_the_recording_shows_the_person_walking():
+    s = scenario([person([3.5, 1.0, 0.85], path={
+        "times": [0.0, 2.0], "positions": [[3.5, 1.0, 0.85], [3.5, 1.6, 0.85]]})],
+        duration=1.0)
+    html = run_scenario(s, record=True).html
+    positions = np.array(_tracks(html, "/drake/scene/person")[".position"])
+    assert positions[0] == pytest.approx([3.5, 1.0, 0.85], abs=0.02)  # its first frame
+    assert np.allclose(positions[:, [0, 2]], [3.5, 0.85])
+    assert np.all(np.diff(positions[:, 1]) > 0) and positions[-1, 1] > 1.25
