@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from mmdrake.extensions.avoid_moving_obstacle import HORIZON, MARGIN
-from mmdrake.extensions.velocity_damper import MOVING_MARGIN
 from mmdrake.pilot.stages import RESUME_AFTER, schema_settings, step
 from mmdrake.pilot.state import PilotState, Reading, Stage
 from mmdrake.sim import config as sc
@@ -142,32 +141,25 @@ def test_the_schema_through_the_diagram_sees_approach_not_distance_alone():
     assert np.allclose(f_out, 0.0) and threat_out == 0.0
 
 
-def _damper_case(motion):
-    built = build_diagram(scenario([person([1.8, 2.5, 0.85], **motion)]))
+def test_the_velocity_damper_counts_the_obstacles_approach():
+    built = build_diagram(scenario([person([1.7, 2.5, 0.85], velocity=[0, 0, 0])]))
+    damper = built.systems["velocity_damper"]
     context = built.diagram.CreateDefaultContext()
     prox = built.avoid.GetOutputPort("proximity").Eval(
         built.avoid.GetMyContextFromRoot(context))
-    assert len(prox) and set(prox.obstacle) == {"person"}
+    assert len(prox) and prox.obstacle[0] == "person"
+    q = built.start_positions()
     rates = np.zeros(7)
-    rates[1] = 1.2  # driving along +x (steer 0), at the person
-    return built.systems["velocity_damper"], built.start_positions(), rates, prox
-
-
-def test_the_velocity_damper_counts_the_obstacles_approach():
-    damper, q, rates, prox = _damper_case(dict(velocity=[0, 0, 0]))
+    rates[1] = 1.0  # driving along +x (steer 0), at the person
     still = damper.scale(q, rates, prox, np.zeros(3))
-    assert still == damper.scale(q, rates, prox)  # at rest: its margin only
+    assert still == damper.scale(q, rates, prox)  # at rest: as a static obstacle
     d = min(prox.distance)
-    allowed = 6.0 * (d - MOVING_MARGIN)
+    allowed = 6.0 * (d - 0.01)
     assert 0.0 < still < 1.0
     for u in (0.05, 0.1):  # the person walks at the robot at u m/s
         k = damper.scale(q, rates, prox, np.array([-u, 0.0, 0.0]))
         assert k == pytest.approx(still * (allowed - u) / allowed, rel=1e-9)
     assert damper.scale(q, rates, prox, np.array([0.3, 0.0, 0.0])) > still  # receding
-    # A static obstacle in its place keeps only the damper's centimetre.
-    static_damper, q, rates, static_prox = _damper_case({})
-    assert static_damper.scale(q, rates, static_prox) == pytest.approx(
-        still * (d - 0.01) / (d - MOVING_MARGIN), rel=1e-9)
 
 
 def timed(**fields):

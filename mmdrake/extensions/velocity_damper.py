@@ -20,7 +20,6 @@ from mmdrake.core.robot import RATES, RobotModel, transform_point
 
 OBSTACLE_MARGIN = 0.01  # m; the clearance the damper keeps from obstacles
 SELF_MARGIN = 0.003  # m; the clearance it keeps between the robot's own parts
-MOVING_MARGIN = 0.1  # m; the clearance it keeps from moving obstacles (people)
 
 
 class VelocityDamper(LeafSystem):
@@ -49,10 +48,9 @@ class VelocityDamper(LeafSystem):
     With moving obstacles (`moving_index`: a moving obstacle's geometry id to its
     place in `obstacle_velocities`, 3 n, m/s), a pair's closing speed is the
     relative one along its normal: the robot point's plus the obstacle's
-    approach, and the clearance kept is MOVING_MARGIN (a person's room, not the
-    centimetre of a shelf). Only the robot's part is scaled: a robot point
-    closing on an obstacle that approaches faster than allowed is stopped
-    (k = 0), one moving away is not held back.
+    approach. Only the robot's part is scaled: a robot point closing on an
+    obstacle that approaches faster than allowed is stopped (k = 0), one moving
+    away is not held back.
     """
 
     def __init__(self, robot: RobotModel, robot_geometries: dict, *, rate: float,
@@ -117,8 +115,7 @@ class VelocityDamper(LeafSystem):
     def scale(self, q, rates, prox: Proximity, obstacle_velocities=None) -> float:
         """The largest k in [0, 1] with d_dot(k * rates) >= -rate * (d - margin) for
         every pair in `prox`, d_dot the rate of change of its signed distance
-        (with `obstacle_velocities`, the moving obstacles' part in it fixed; for
-        them the margin is MOVING_MARGIN)."""
+        (with `obstacle_velocities`, the moving obstacles' part in it fixed)."""
         if not len(prox) and not prox.self_distance:
             return 1.0
         self._kin.set(q)
@@ -134,12 +131,10 @@ class VelocityDamper(LeafSystem):
             vx, vy, vz = velocity[i]
             closing = -(nx * vx + ny * vy + nz * vz)
             if closing > 0:
-                i_moving = self._moving.get(prox.obstacle_id[i].get_value())
-                if i_moving is None:
-                    allowed = max(0.0, self._rate * (d - self._margin))
-                else:
-                    allowed = max(0.0, self._rate * (d - MOVING_MARGIN) - self._approach(
-                        i_moving, prox.n_away[i], obstacle_velocities))
+                allowed = max(0.0, self._rate * (d - self._margin))
+                if obstacle_velocities is not None:
+                    allowed = max(0.0, allowed - self._approach(
+                        prox.obstacle_id[i], prox.n_away[i], obstacle_velocities))
                 k = min(k, allowed / closing)
         for i, d in enumerate(prox.self_distance):
             nx, ny, nz = prox.self_normal[i].tolist()
@@ -150,11 +145,11 @@ class VelocityDamper(LeafSystem):
                 k = min(k, allowed / closing)
         return k
 
-    @staticmethod
-    def _approach(i: int, n_away, velocities) -> float:
-        """Moving obstacle i's speed toward the robot along the pair's normal (0
-        without its velocities)."""
-        if velocities is None:
+    def _approach(self, obstacle_id, n_away, velocities) -> float:
+        """A moving obstacle's speed toward the robot along the pair's normal (0
+        for a static one)."""
+        i = self._moving.get(obstacle_id.get_value())
+        if i is None:
             return 0.0
         return float(np.dot(n_away, velocities[3 * i:3 * i + 3]))
 
