@@ -22,6 +22,8 @@ from mmdrake.core.move_to_goal import MoveToGoal
 from mmdrake.core.noise import Noise
 from mmdrake.core.optional_input import optional_inputs
 from mmdrake.core.robot import ARM_JOINTS, RATES
+from mmdrake.extensions.avoid_moving_obstacle import GAIN as MOVING_GAIN
+from mmdrake.extensions.avoid_moving_obstacle import AvoidMovingObstacle
 from mmdrake.extensions.avoid_self import AvoidSelf
 from mmdrake.extensions.circulation import Circulation
 from mmdrake.extensions.force_steering import ForceSteering, Sliding
@@ -64,6 +66,8 @@ class Wiring:
         self.ext = sc.extensions_in_use(s)
         self.pilot_on = sc.pilot_on(s)
         self.systems: dict[str, LeafSystem] = {}
+        if world.moving is not None:
+            self.systems["moving_obstacles"] = world.moving
         self.schemas: list[LeafSystem] = []
         self.rates = None
         self.position = None
@@ -137,6 +141,17 @@ class Wiring:
         if ext.avoid_self > 0:
             self.add_schema(AvoidSelf(world.robot_geometries, gain=ext.avoid_self),
                             "avoid_self", query=self.query, proximity=proximity)
+        self.add_moving_obstacle_schema()
+
+    def add_moving_obstacle_schema(self):
+        """Avoid-moving-obstacle (an extension), with moving obstacles only."""
+        moving = self.world.moving
+        if moving is None or sc.paper_method(self.s):
+            return
+        self.add_schema(AvoidMovingObstacle(
+            self.robot, self.world.robot_geometries, moving.index,
+            self.world.obstacle_names, gain=MOVING_GAIN), "avoid_moving_obstacle",
+            query=self.query, obstacle_velocities=moving.GetOutputPort("velocities"))
 
     def add_posture_and_escape_schemas(self):
         """Joint-limit avoidance (an extension), then noise and avoid-past (2.3)
@@ -187,17 +202,18 @@ class Wiring:
         if not self.pilot_on:
             return
         s, robot = self.s, self.robot
+        static = sc.static_obstacles(s)  # a moving obstacle's start blocks no plan
         waist = robot.q_upper[robot.q_index["waist"]] - JOINT_LIMIT_MARGIN
         room = max(s.room.size)
         start = (s.start.base_x, s.start.base_y, s.start.steer)
         final = self.final_pose()
         target = None if final is None else (*final.approach, final.radius)
-        fps = walls(s.obstacles) if final is None else []
+        fps = walls(static) if final is None else []
         gaps = (lambda motion: gap_spans(motion, fps, s.goal, waist)) if fps else None
         pilot = self.add(Pilot(
             s.pilot, robot, s.goal, progress=s.stop.stuck_progress,
-            navigator=lambda: route_navigator(s.obstacles, room, s.goal, waist),
-            motion_plan=lambda: plan_to_reach(s.obstacles, room, s.goal, start, waist,
+            navigator=lambda: route_navigator(static, room, s.goal, waist),
+            motion_plan=lambda: plan_to_reach(static, room, s.goal, start, waist,
                                               base_target=target),
             initial_events=tuple(self.pilot_events), waist_margin=JOINT_LIMIT_MARGIN,
             final=final, gaps=gaps),
@@ -211,6 +227,9 @@ class Wiring:
                             "move_to_configuration", position=self.position,
                             target=pilot.GetOutputPort("configuration"),
                             gain_scale=pilot.GetOutputPort("configuration_gain"))
+        if "avoid_moving_obstacle" in self.systems:
+            self.builder.Connect(self.out("avoid_moving_obstacle", "threat"),
+                                 pilot.GetInputPort("threat"))
         for output, name, port in (
                 ("noise_gain", "noise", "extra_gain"),
                 ("avoid_past_gain", "avoid_past", "extra_gain"),
@@ -233,10 +252,11 @@ class Wiring:
         FINAL_SEEDS seeds: the first whose approach is clear, else the one whose
         way back is longest; else None."""
         s = self.s
+        static = sc.static_obstacles(s)
         influence = s.controller.avoid_obstacles.influence
-        if not self.pilot_on or not is_confined(s.obstacles, s.goal, influence):
+        if not self.pilot_on or not is_confined(static, s.goal, influence):
             return None
-        problem = ReachProblem(s.obstacles, s.room.size)
+        problem = ReachProblem(static, s.room.size)
         idx = self.robot.q_index
         best = None
         for seed in range(FINAL_SEEDS):
@@ -249,7 +269,7 @@ class Wiring:
             carry = arm.copy()
             carry[[ARM_JOINTS.index(n) for n in ("shoulder", "elbow", "wrist_tilt")]] = 0.0
             approach, clear = problem.approach(
-                q, approach_directions(s.obstacles, s.goal, influence, base),
+                q, approach_directions(static, s.goal, influence, base),
                 carry=carry, clearance=FINAL_CLEARANCE)
             back = math.hypot(approach[0] - base[0], approach[1] - base[1])
             if best is None or back > best[0] + 1e-9 or clear:
@@ -307,10 +327,15 @@ class Wiring:
                               rates=self.rates).GetOutputPort("rates")
         self.limited = self.rates
         if ext.velocity_damper > 0:
+            moving = world.moving
             damper = self.add(VelocityDamper(
-                robot, world.robot_geometries, rate=ext.velocity_damper),
+                robot, world.robot_geometries, rate=ext.velocity_damper,
+                moving_index=None if moving is None else moving.index),
                 "velocity_damper", position=self.position, rates=self.rates,
                 proximity=proximity)
+            if moving is not None:
+                self.builder.Connect(moving.GetOutputPort("velocities"),
+                                     damper.GetInputPort("obstacle_velocities"))
             if command is not None:
                 self.builder.Connect(command, damper.GetInputPort("base_command"))
             self.rates = damper.GetOutputPort("rates")
