@@ -82,9 +82,8 @@ def test_zero_rates_hold_the_stretched_arm_against_gravity(payload):
 
 def test_free_space_tracking_errors_settle():
     """Constant rates on every joint: after 0.5 s the arm's and the steering's
-    velocity errors are below 1e-3 rad/s (the feed-forward is held for a control
-    period while gravity's pull changes along the motion: 8e-4 rad/s on the wrist);
-    the base's below 5 mm/s (0.3 mm/s: the feed-forward knows the drive turns)."""
+    velocity errors are below 1e-4 rad/s; the base's below 5 mm/s, the lag of a
+    drive whose direction turns (v w / kd = 0.3 x 0.2 / 20 = 3 mm/s)."""
     rates = np.array([0.2, 0.3, 0.5, 0.3, -0.3, 0.5, 1.0])
     robot, simulator = standalone(rates, {"base_x": 2.0, "base_y": 2.0, "shoulder": 0.3,
                                           "elbow": 0.3, "wrist_tilt": 0.3})
@@ -93,7 +92,7 @@ def test_free_space_tracking_errors_settle():
     nu = len(robot.joint_names)
     error = np.abs(traj["plant_log"][2 * nu:, traj["plant_t"] >= 0.5]).max(axis=1)
     for name, e in zip(robot.joint_names, error, strict=True):
-        assert e < (5e-3 if name.startswith("base_") else 1e-3), (name, e)
+        assert e < (5e-3 if name.startswith("base_") else 1e-4), (name, e)
     early = np.abs(traj["plant_log"][2 * nu:, traj["plant_t"] < 0.02]).max()
     assert early > 0.1  # the start from rest is a real transient
 

@@ -2,10 +2,9 @@
 MultibodyPlant, driven from MoveRobot's rates by a velocity-tracking torque
 controller.
 
-    rates ─> RateReference ─ desired state ─> gain ─ + ─ actuation ─> plant ─┐
-               ^       └──── feed-forward ──────────┘                    │
-               │ position                  ^ state (every plant step)     │
-               └──── PlantSampler (every control period) <────────────────┘
+    rates ─> RateReference ─> gain, InverseDynamics ─ actuation ─> plant ─┐
+               ^ position        ^ state (every plant step)              │
+               └──── PlantSampler (every control period) <───────────────┘
                           └─> position (what the schemas read)
 
 `DynamicRobot` stands in the diagram where the kinematic integrator stands, with
@@ -14,19 +13,20 @@ MoveRobot, the rate chain) is the same in both modes. The plant carries the
 model's masses and inertias, gravity, an actuator on every joint whose effort the
 plant clips at its limit (the model's estimates), and the obstacles as collision
 geometry: point contact (Drake's compliant point contact, solved by TAMSI), the
-robot's own pairs filtered as in the kinematic world (only robot.SELF_PAIRS
-touch). The synchro-drive base is driven by forces on its x and y joints limited
-by the wheels' traction; the wheels' heading is a joint with its own actuator.
+robot's own pairs filtered as in the kinematic world (only
+robot.SELF_PAIRS touch). The synchro-drive base is driven by forces on its x and
+y joints limited by the wheels' traction; the wheels' heading is a joint with its
+own actuator.
 
-The controller is a velocity loop with a computed-torque feed-forward:
-u = K (v_d - v) + M(q) vdot_d + C(q, v_d) v_d - tau_g(q), where K is each joint's
-velocity gain (1/s) times its own inertia, the diagonal of the plant's mass matrix
-at the start (so an error decays at about that rate), and the feed-forward is the
-plant's own inverse dynamics at the desired motion (a payload welded into the plant
-is counted), computed by RateReference every control step and held. The plant
-clips u at the effort limits. Between control steps only Drake's C++ systems run
-(the plant, the gain, the log), and the diagram keeps no continuous state: the
-simulator takes only the plant's discrete steps.
+The controller is a velocity-tracking inverse dynamics controller built from
+Drake's systems: a gain gives the desired acceleration kd (v_d - v) and Drake's
+InverseDynamics turns it into tau = M(q) kd (v_d - v) + C(q, v) v - tau_g(q), the
+plant itself its model (so it knows the payload): gravity is compensated exactly
+and each joint's velocity error decays at the rate kd until an effort limit is
+reached. It is what InverseDynamicsController computes with no position or
+integral gain, without that controller's integrator: the diagram keeps no
+continuous state, so the simulator only takes the plant's discrete steps. Between
+control steps only Drake's C++ systems run (the plant, the controller, the log).
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ from pydrake.multibody.plant import (
     DiscreteContactApproximation,
 )
 from pydrake.multibody.tree import SpatialInertia, UnitInertia
+from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Multiplexer
 
@@ -110,7 +111,7 @@ class DynamicRobot(Diagram):
         for name in ("base_x", "base_y"):  # the square inscribed in the friction disc
             plant.GetJointActuatorByName(f"{name}_motor", instance).set_effort_limit(
                 self.traction / np.sqrt(2.0))
-        # Outputs computed when read (the log and the contact meter), not at every step.
+        # Outputs computed when read (the log, the contact meter), not at every step.
         plant.SetUseSampledOutputPorts(False)
         plant.Finalize()
         plant.SetDefaultPositions(np.asarray(q0, dtype=float))
@@ -144,46 +145,49 @@ class DynamicRobot(Diagram):
         builder.BuildInto(self)
 
     def _add_controller(self, builder, reference):
-        """The velocity controller (the module's docstring): the plant's state, the
-        desired state and the feed-forward in one vector, x_c = [x; x_d; u_ff], and
-        u = G x_c; returns a log of x_c at every plant step, from which
-        `trajectory` recovers what was asked, applied and missed."""
+        """The velocity controller (the module's docstring) and a per-step log of
+        the asked and the applied actuation and each actuator's joint velocity
+        error (all in the actuators' order); returns the log."""
         plant, robot = self.plant, self.robot
-        n, nu = robot.nq + robot.nv, plant.num_actuators()
-        Bt = plant.MakeActuationMatrix().T  # nu x nv, a permutation here
-        error = np.zeros((nu, 2 * n + nu))  # x_c -> v_d - v, in the actuators' order
-        error[:, robot.nq:n] = -Bt
-        error[:, n + robot.nq:2 * n] = Bt
+        n = robot.nq + robot.nv
+        B = plant.MakeActuationMatrix()  # nv x nu, a permutation here
+        pick = np.zeros((robot.nv, 2 * n))  # [x; x_d] -> v_d - v
+        pick[:, robot.nq:n] = -np.eye(robot.nv)
+        pick[:, n + robot.nq:] = np.eye(robot.nv)
         kd = np.zeros(robot.nv)
         for name in JOINTS:
             kd[robot.v_index[name]] = VELOCITY_GAIN[name]
-        inertia = np.diag(plant.CalcMassMatrix(plant.CreateDefaultContext()))
-        gain = np.diag(Bt @ (kd * inertia)) @ error
-        gain[:, 2 * n:] = np.eye(nu)
-        self._error, self._gain = error, gain
-        both = builder.AddNamedSystem("controller_inputs", Multiplexer([n, n, nu]))
+        both = builder.AddNamedSystem("state_and_reference", Multiplexer([n, n]))
         builder.Connect(plant.get_state_output_port(), both.get_input_port(0))
-        builder.Connect(reference.GetOutputPort("desired_state"), both.get_input_port(1))
-        builder.Connect(reference.GetOutputPort("feedforward"), both.get_input_port(2))
-        actuation = builder.AddNamedSystem("velocity_controller", MatrixGain(gain))
-        builder.Connect(both.get_output_port(), actuation.get_input_port())
+        builder.Connect(reference.get_output_port(), both.get_input_port(1))
+        gain = builder.AddNamedSystem("velocity_gain", MatrixGain(np.diag(kd) @ pick))
+        builder.Connect(both.get_output_port(), gain.get_input_port())
+        dynamics = builder.AddNamedSystem("inverse_dynamics", InverseDynamics(plant))
+        builder.Connect(plant.get_state_output_port(),
+                        dynamics.get_input_port_estimated_state())
+        builder.Connect(gain.get_output_port(),
+                        dynamics.get_input_port_desired_acceleration())
+        asked = builder.AddNamedSystem("actuation", MatrixGain(B.T))
+        builder.Connect(dynamics.get_output_port_generalized_force(),
+                        asked.get_input_port())
         # The plant clips the actuation to its actuators' effort limits.
-        builder.Connect(actuation.get_output_port(), plant.get_actuation_input_port())
-        logger = LogVectorOutput(both.get_output_port(), builder, self.time_step)
-        logger.set_name("controller_log")
+        builder.Connect(asked.get_output_port(), plant.get_actuation_input_port())
+        error = builder.AddNamedSystem("rate_error", MatrixGain(B.T @ -pick))
+        builder.Connect(both.get_output_port(), error.get_input_port())
+        nu = plant.num_actuators()
+        rows = builder.AddNamedSystem("effort_rows", Multiplexer([nu, nu, nu]))
+        builder.Connect(asked.get_output_port(), rows.get_input_port(0))
+        builder.Connect(plant.get_net_actuation_output_port(), rows.get_input_port(1))
+        builder.Connect(error.get_output_port(), rows.get_input_port(2))
+        logger = LogVectorOutput(rows.get_output_port(), builder, self.time_step)
+        logger.set_name("effort_log")
         return logger
 
     def trajectory(self, root_context) -> dict[str, np.ndarray]:
-        """The per-step log: `plant_t` (n) and `plant_log` (3 nu x n: the asked and
-        the applied actuation, after the plant's clipping at the effort limits, and
-        each actuator's joint velocity error), rows in the order of `joint_names`."""
+        """The per-step log of `_add_log`: `plant_t` (n) and `plant_log` (3 nu x n:
+        asked, applied, velocity error), rows in the order of `joint_names`."""
         log = self._logger.FindLog(root_context)
-        x_c = log.data()
-        asked = self._gain @ x_c
-        limit = self.effort_limits[:, None]
-        applied = np.clip(asked, -limit, limit)
-        rows = np.vstack((asked, applied, self._error @ x_c))
-        return {"plant_t": log.sample_times().copy(), "plant_log": rows}
+        return {"plant_t": log.sample_times().copy(), "plant_log": log.data().copy()}
 
     def applied_efforts(self, traj: dict) -> np.ndarray:
         """The applied actuation (n x nu) of a `trajectory`."""

@@ -2,12 +2,10 @@
 joint speeds "used as inputs to a dynamic model to compute the actual joint torques
 required to produce the desired joint speeds").
 
-Two systems around the velocity controller of mmdrake.sim.dynamics, both updated
-at the control period only: the plant's positions sampled for the schemas
-(`PlantSampler`), and the commanded rates held as the controller's desired state
-with the torques that hold the arm up against gravity and carry it at those rates
-(`RateReference`: "additional torques will be necessary to hold the arm up while
-resisting gravity"). Between control steps nothing written in Python runs.
+Two systems around the velocity controller of mmdrake.sim.dynamics, both
+updated at the control period only: the plant's positions sampled for the schemas
+(`PlantSampler`) and the commanded rates held as the controller's desired state
+(`RateReference`). Between control steps nothing written in Python runs.
 """
 
 from __future__ import annotations
@@ -15,7 +13,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.multibody.tree import MultibodyForces
 from pydrake.systems.framework import LeafSystem
 
 from mmdrake.core.robot import RATES, RobotModel
@@ -53,8 +50,8 @@ class PlantSampler(LeafSystem):
 
 
 class RateReference(LeafSystem):
-    """The commanded rates as the controller's desired state and feed-forward
-    actuation, held for a control period.
+    """The commanded rates as the controller's desired state, held for a control
+    period.
 
     .. pydrake_system::
 
@@ -64,19 +61,13 @@ class RateReference(LeafSystem):
         - position
         output_ports:
         - desired_state
-        - feedforward
 
     `rates` (7, RATES: steering rate, drive speed along the wheels, five arm
     rates) and `position` (nq, the sampled positions), read at every control step.
-    `desired_state` (nq + nv, discrete state, from `q0` at rest): the positions as
-    given (the controller has no position gain) and the joint velocities the rates
-    stand for: the synchro-drive's xdot = v cos(steer), ydot = v sin(steer) (the
-    kinematic integrator's mapping), the others as given. `feedforward` (nu, in the
-    actuators' order, discrete state): the plant's inverse dynamics at the desired
-    motion, M(q) vdot_d + C(q, v_d) v_d - tau_g(q) (a payload welded into the plant
-    is counted), vdot_d the base's turning velocity (the rates themselves are
-    held), at the positions half a period on at v_d (the middle of the hold): what
-    moves the robot at v_d without the feedback's help.
+    `desired_state` (nq + nv, the discrete state, from `q0` at rest): the
+    positions as given (the controller has no position gain) and the joint
+    velocities the rates stand for: the synchro-drive's xdot = v cos(steer),
+    ydot = v sin(steer) (the kinematic integrator's mapping), the others as given.
     """
 
     def __init__(self, robot: RobotModel, period: float, q0):
@@ -87,52 +78,23 @@ class RateReference(LeafSystem):
         self._v_rates = np.array([robot.v_index[n] for n in RATES if n != "drive"])
         self._i_rates = np.array([i for i, n in enumerate(RATES) if n != "drive"])
         self._i_drive = RATES.index("drive")
-        self._i_steer_rate = RATES.index("steer")
-        self._half_period = 0.5 * period
-        self._plant = robot.plant
-        self._forces = MultibodyForces(robot.plant)
-        self._context = robot.plant.CreateDefaultContext()
-        # qdot = N(q) v: constant for the model's one-axis joints.
-        self._qdot_from_v = np.column_stack([
-            robot.plant.MapVelocityToQDot(self._context, e) for e in np.eye(robot.nv)])
-        self._Bt = robot.plant.MakeActuationMatrix().T
         self._rates = self.DeclareVectorInputPort("rates", len(RATES))
         self._position = self.DeclareVectorInputPort("position", robot.nq)
-        q0 = np.asarray(q0, dtype=float)
-        v0 = np.zeros(robot.nv)
-        self._state = self.DeclareDiscreteState(np.concatenate((q0, v0)))
-        self._feedforward = self.DeclareDiscreteState(self.feedforward(q0, v0, v0))
+        x0 = np.concatenate((np.asarray(q0, dtype=float), np.zeros(robot.nv)))
+        self._state = self.DeclareDiscreteState(x0)
         self.DeclareStateOutputPort("desired_state", self._state)
-        self.DeclareStateOutputPort("feedforward", self._feedforward)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
 
-    def velocities(self, q, rates) -> tuple[np.ndarray, np.ndarray]:
-        """The joint velocities (nv) that the 7 commanded rates stand for at q, and
-        their rates of change while the rates are held: the base's velocity turns
-        with the wheels."""
-        v, vdot = np.zeros(self._nv), np.zeros(self._nv)
+    def velocities(self, q, rates) -> np.ndarray:
+        """The joint velocities (nv) that the 7 commanded rates stand for at q."""
+        v = np.zeros(self._nv)
         s = q[self._i_steer]
-        drive, turn = rates[self._i_drive], rates[self._i_steer_rate]
-        c, n = drive * math.cos(s), drive * math.sin(s)
-        v[self._v_x], v[self._v_y] = c, n
-        vdot[self._v_x], vdot[self._v_y] = -n * turn, c * turn
+        drive = rates[self._i_drive]
+        v[self._v_x], v[self._v_y] = drive * math.cos(s), drive * math.sin(s)
         v[self._v_rates] = np.asarray(rates)[self._i_rates]
-        return v, vdot
-
-    def feedforward(self, q, v, vdot, ahead: float = 0.0) -> np.ndarray:
-        """The actuation (nu) that moves the robot at v with acceleration vdot
-        against gravity, M(q) vdot + C(q, v) v - tau_g(q), at the positions `ahead`
-        seconds on from q at v."""
-        plant, context, forces = self._plant, self._context, self._forces
-        plant.SetPositionsAndVelocities(context, np.concatenate((
-            q + ahead * (self._qdot_from_v @ v), v)))
-        plant.CalcForceElementsContribution(context, forces)
-        return self._Bt @ plant.CalcInverseDynamics(context, vdot, forces)
+        return v
 
     def _update(self, context, discrete_state):
         q = self._position.Eval(context)
-        v, vdot = self.velocities(q, self._rates.Eval(context))
+        v = self.velocities(q, self._rates.Eval(context))
         discrete_state.set_value(self._state, np.concatenate((q, v)))
-        # Held for a period: taken at its middle, where the motion will be then.
-        discrete_state.set_value(self._feedforward,
-                                 self.feedforward(q, v, vdot, ahead=self._half_period))
