@@ -161,6 +161,7 @@ class AvoidStaticObstacles(LeafSystem):
         - query
         - position
         - repulsion_scale (optional)
+        - sensed_proximity (optional)
         output_ports:
         - proximity
         - wrenches
@@ -180,6 +181,9 @@ class AvoidStaticObstacles(LeafSystem):
     threshold when nothing is in range.
     `repulsion_scale` (1), when connected, multiplies every field: the pilot's
     final approach (paper 6).
+    `sensed_proximity` (Proximity), when connected, stands in for the query's
+    pairs: the pairs from a sensed obstacle map (issue 21, mmdrake.perception),
+    whose obstacle ids are among `obstacle_names`.
     """
 
     def __init__(self, robot: RobotModel, robot_geometries: dict,
@@ -203,9 +207,11 @@ class AvoidStaticObstacles(LeafSystem):
             "query", AbstractValue.Make(QueryObject()))
         self._position_port = self.DeclareVectorInputPort("position", robot.nq)
         self._repulsion = OptionalInput(self.DeclareVectorInputPort("repulsion_scale", 1))
+        self._sensed = OptionalInput(self.DeclareAbstractInputPort(
+            "sensed_proximity", AbstractValue.Make(Proximity())))
         self._proximity_port = self.DeclareAbstractOutputPort(
             "proximity", lambda: AbstractValue.Make(Proximity()), self._calc_proximity,
-            {self._query_port.ticket()})
+            {self._query_port.ticket(), self._sensed.port.ticket()})
         proximity = self._proximity_port.cache_entry().ticket()
         self.DeclareAbstractOutputPort(
             "wrenches", lambda: AbstractValue.Make(PseudoWrenches()), self._calc_wrenches,
@@ -223,6 +229,9 @@ class AvoidStaticObstacles(LeafSystem):
         return self._profile
 
     def _calc_proximity(self, context, output):
+        if self._sensed.connected:
+            output.set_value(self._sensed.port.Eval(context))
+            return
         query = self._query_port.EvalAbstract(context).get_value()
         prox = Proximity()
         obstacles, parts = self._obstacle_keys, self._part_keys

@@ -191,7 +191,15 @@ class DynamicsConfig:
     payload: float = 0.0  # kg; a mass held at the gripper, up to 2 (the A251's nominal 1); from 0.5 the pilot preshapes late
 
 
+@dataclasses.dataclass
+class PerceptionConfig:
+    """What the schemas and the pilot know of the obstacles (issue 21)."""
+
+    source: str = "truth"  # `truth`: SceneGraph's exact geometry, `sensors`: only what the sonar ring and the wrist camera report, in a map
+
+
 METHODS = ("default", "paper")
+PERCEPTION_SOURCES = ("truth", "sensors")
 CIRCULATION_SENSES = ("route", "goal")
 
 
@@ -214,11 +222,17 @@ class Scenario:
     pilot: PilotConfig = field(default_factory=PilotConfig)  # section 6
     stop: StopConfig = field(default_factory=StopConfig)  # ending early
     dynamics: DynamicsConfig = field(default_factory=DynamicsConfig)  # step 5 with torques
+    perception: PerceptionConfig = field(default_factory=PerceptionConfig)  # ground truth or sensors
 
 
 def paper_method(s: Scenario) -> bool:
     """Whether the run is the paper's method alone (no extension, no pilot)."""
     return s.method == "paper"
+
+
+def sensed(s: Scenario) -> bool:
+    """Whether the schemas and the pilot see the obstacles through the sensors."""
+    return s.perception.source == "sensors"
 
 
 def pilot_on(s: Scenario) -> bool:

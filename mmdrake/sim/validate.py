@@ -22,6 +22,7 @@ from mmdrake.sim import limits
 from mmdrake.sim.config import (
     CIRCULATION_SENSES,
     METHODS,
+    PERCEPTION_SOURCES,
     Box,
     Cylinder,
     DampingConfig,
@@ -242,6 +243,9 @@ def validate(s: Scenario, source: str = "<scenario>", *,
     _require(st.stuck_progress >= 0, source, "stop.stuck_progress",
              f"must not be negative, got {st.stuck_progress}")
     _check_dynamics(s, source)
+    _require(s.perception.source in PERCEPTION_SOURCES, source, "perception.source",
+             f"must be one of {', '.join(PERCEPTION_SOURCES)}, got "
+             f"{shorten(s.perception.source)}")
 
 
 def _check_dynamics(s: Scenario, source: str):

@@ -42,6 +42,7 @@ from mmdrake.pilot.state import FinalPose, PilotEvent
 from mmdrake.pilot.supervisor import Pilot
 from mmdrake.pilot.tuck import gap_spans, walls
 from mmdrake.sim import config as sc
+from mmdrake.sim import sensing
 from mmdrake.sim.dynamics import DynamicRobot
 from mmdrake.sim.feasibility import ReachProblem
 from mmdrake.sim.world import World
@@ -63,6 +64,7 @@ class Wiring:
         self.robot = world.robot
         self.ext = sc.extensions_in_use(s)
         self.pilot_on = sc.pilot_on(s)
+        self.sensed = sc.sensed(s)
         self.systems: dict[str, LeafSystem] = {}
         self.schemas: list[LeafSystem] = []
         self.rates = None
@@ -123,10 +125,13 @@ class Wiring:
         a = s.controller.avoid_obstacles
         profile = RepulsionProfile(a.profile, gain=a.gain, influence=a.influence,
                                    margin=a.margin)
+        names = sensing.add_sensing(self, profile) if self.sensed else world.obstacle_names
         avoid = self.add_schema(AvoidStaticObstacles(
-            robot, world.robot_geometries, world.obstacle_names, profile=profile,
+            robot, world.robot_geometries, names, profile=profile,
             steer_gain=a.steer_gain), "avoid_static_obstacle", query=self.query,
             position=self.position)
+        if self.sensed:
+            sensing.connect_sensed(self)
         proximity = avoid.GetOutputPort("proximity")
         if ext.circulation > 0 or self.pilot_on:
             self.add_schema(Circulation(
@@ -190,14 +195,15 @@ class Wiring:
         waist = robot.q_upper[robot.q_index["waist"]] - JOINT_LIMIT_MARGIN
         room = max(s.room.size)
         start = (s.start.base_x, s.start.base_y, s.start.steer)
+        known, config = sensing.known_before_start(self)
         final = self.final_pose()
         target = None if final is None else (*final.approach, final.radius)
-        fps = walls(s.obstacles) if final is None else []
+        fps = walls(known) if final is None else []
         gaps = (lambda motion: gap_spans(motion, fps, s.goal, waist)) if fps else None
         pilot = self.add(Pilot(
-            s.pilot, robot, s.goal, progress=s.stop.stuck_progress,
-            navigator=lambda: route_navigator(s.obstacles, room, s.goal, waist),
-            motion_plan=lambda: plan_to_reach(s.obstacles, room, s.goal, start, waist,
+            config, robot, s.goal, progress=s.stop.stuck_progress,
+            navigator=lambda: route_navigator(known, room, s.goal, waist),
+            motion_plan=lambda: plan_to_reach(known, room, s.goal, start, waist,
                                               base_target=target),
             initial_events=tuple(self.pilot_events), waist_margin=JOINT_LIMIT_MARGIN,
             final=final, gaps=gaps),
@@ -234,7 +240,8 @@ class Wiring:
         way back is longest; else None."""
         s = self.s
         influence = s.controller.avoid_obstacles.influence
-        if not self.pilot_on or not is_confined(s.obstacles, s.goal, influence):
+        if (not self.pilot_on or self.sensed
+                or not is_confined(s.obstacles, s.goal, influence)):
             return None
         problem = ReachProblem(s.obstacles, s.room.size)
         idx = self.robot.q_index
@@ -324,7 +331,7 @@ class Wiring:
             damping=self.out("artificial_damping", "damping"),
             tip_position=self.out("move_to_goal", "tip_position"),
             goal_distance=self.out("move_to_goal", "goal_distance"),
-            proximity=self.out("avoid_static_obstacle", "proximity"), query=self.query)
+            proximity=sensing.monitor_proximity(self), query=self.query)
         if self.pilot_on:
             inputs.update(pilot_failed=self.out("pilot", "failed"),
                           base_command=self.out("pilot", "base_command"))

@@ -1,0 +1,218 @@
+"""The obstacle map the schemas read in sensed mode, fed by the sonar ring and the
+wrist camera (issue 21).
+
+`ObstacleMap` holds a VoxelMap as state. At each control period it takes the
+sonar firing of the period before: an echo at range r carves the cone empty up
+to r and puts in the arc at r (`voxel_map.arc`); every CAMERA_PERIOD it puts in
+the wrist camera's depth points. Its `proximity` output is the avoid schema's
+`Proximity` computed from the map instead of the obstacles: SceneGraph's
+`ComputeSignedDistanceToPoint` for the map points near the robot, kept for the
+robot's geometries, and per geometry the closest point in each direction
+(directions within REGION_ANGLE of a closer pair's are one region, as one
+obstacle's nearest point): the same pairs, so the reactive core is unchanged.
+The robot's self pairs come from the ground-truth query (the robot knows its
+own pose).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import Capsule, Cylinder, QueryObject, Sphere
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import LeafSystem
+from pydrake.systems.sensors import ImageDepth32F
+
+from mmdrake.core.avoid_static_obstacle import Proximity
+from mmdrake.core.optional_input import OptionalInput
+from mmdrake.core.robot import RobotModel
+from mmdrake.perception import sonar
+from mmdrake.perception.point_distance import shape_params, signed_distances
+from mmdrake.perception.voxel_map import VoxelMap, cap
+from mmdrake.perception.wrist_camera import CAMERA_PERIOD, DepthProjection
+
+# s: the map takes in the sensors' news this often (the camera's period: with the
+# pilot's checks, one unrestricted update at once)
+MAP_PERIOD = CAMERA_PERIOD
+
+REGION_ANGLE = math.radians(60.0)  # rad: a geometry's pairs nearer in direction: one region
+MAX_REGIONS = 4  # (count): regions kept per robot geometry
+SECTOR = math.radians(15.0)  # rad: an echo's points and the space it clears span its sensor's sector
+MAP_RANGE = 3.0  # m: farther sonar echoes only carve the map (they put no points in)
+SONAR_Z_RANGE = (0.02, 0.65)  # m: the heights of a sonar echo's points (the base's)
+SEEN_TOLERANCE = 0.03  # m: a camera point this near an obstacle's surface has seen it
+
+
+class MapRegion:
+    """Stands in for an obstacle's GeometryId in a Proximity pair from the map."""
+
+    __slots__ = ("_value",)
+
+    def __init__(self, value: int):
+        self._value = value
+
+    def get_value(self) -> int:
+        return self._value
+
+
+REGIONS = [MapRegion(-1 - j) for j in range(MAX_REGIONS)]
+REGION_NAMES = {region: f"map_{j}" for j, region in enumerate(REGIONS)}
+
+
+def _bound(shape) -> float:
+    """The radius of a sphere about the geometry's origin holding it."""
+    if isinstance(shape, Sphere):
+        return shape.radius()
+    if isinstance(shape, Capsule):
+        return shape.radius() + shape.length() / 2
+    if isinstance(shape, Cylinder):
+        return math.hypot(shape.radius(), shape.length() / 2)
+    return 0.5
+
+
+class ObstacleMap(LeafSystem):
+    """The sensed map and the Proximity read from it (see the module docstring).
+
+    .. pydrake_system::
+
+        name: ObstacleMap
+        input_ports:
+        - sonar
+        - query
+        - truth_proximity
+        - camera_depth (optional)
+        - camera_pose (optional)
+        output_ports:
+        - proximity
+        - map
+
+    `sonar`: the SonarRing's readings; `query`: SceneGraph's QueryObject (the
+    robot's geometry only, and the camera's pose); `truth_proximity`: the
+    ground-truth Proximity, of which only the robot's self pairs are used;
+    `camera_depth` (ImageDepth32F) and `camera_pose` (RigidTransform, the depth
+    camera's pose in the world): the wrist camera. `map`: the VoxelMap.
+    """
+
+    def __init__(self, robot: RobotModel, robot_geometries: dict, inspector,
+                 obstacle_ids, *, influence: float, period: float):
+        super().__init__()
+        self._influence, self._period = float(influence), float(period)
+        self._every = max(1, int(round(MAP_PERIOD / period)))
+        self._geometries = [(gid, info.name, *shape_params(inspector.GetShape(gid)))
+                            for gid, info in robot_geometries.items()]
+        self._bounds = np.array([_bound(inspector.GetShape(gid))
+                                 for gid in robot_geometries])
+        self._obstacle_index = {gid.get_value(): i for i, gid in enumerate(obstacle_ids)}
+        self._bearings = sonar.bearings()
+        self._projection = DepthProjection()
+        self._sonar = self.DeclareVectorInputPort("sonar", 4 * sonar.SENSORS)
+        self._query = self.DeclareAbstractInputPort("query",
+                                                    AbstractValue.Make(QueryObject()))
+        self._truth = self.DeclareAbstractInputPort("truth_proximity",
+                                                    AbstractValue.Make(Proximity()))
+        self._depth = OptionalInput(self.DeclareAbstractInputPort(
+            "camera_depth", AbstractValue.Make(ImageDepth32F())))
+        self._pose = OptionalInput(self.DeclareAbstractInputPort(
+            "camera_pose", AbstractValue.Make(RigidTransform())))
+        self._map = self.DeclareAbstractState(AbstractValue.Make(VoxelMap()))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._every * period, 0.0,
+                                                     self._update)
+        self.DeclareStateOutputPort("map", self._map)
+        self.DeclareAbstractOutputPort(
+            "proximity", lambda: AbstractValue.Make(Proximity()), self._calc_proximity,
+            {self.abstract_state_ticket(self._map), self._query.ticket(),
+             self._truth.ticket()})
+
+    def _update(self, context, state):
+        t = context.get_time()
+        m = context.get_abstract_state(self._map).get_value()
+        fired = sonar.fired_since(t, self._period, self._every)
+        m = self._add_sonar(m, self._sonar.Eval(context), fired)
+        if t > 0 and self._depth.has_value(context):
+            m = self._add_camera(context, m)
+        state.get_mutable_abstract_state(self._map).set_value(m)
+
+    def _add_sonar(self, m: VoxelMap, readings, fired) -> VoxelMap:
+        n = sonar.SENSORS
+        half = SECTOR / 2
+        for i in fired:
+            r = readings[i]
+            if not math.isfinite(r):
+                continue
+            bearing = self._bearings[i]
+            apex = sonar.origin((readings[2 * n + i], readings[3 * n + i]), bearing)
+            m = m.carved(apex, bearing, half, r)
+            if r > MAP_RANGE:
+                continue
+            seen = () if readings[n + i] < 0 else (int(readings[n + i]),)
+            m = m.added(cap(apex, bearing, half, r, SONAR_Z_RANGE), seen)
+        return m
+
+    def _add_camera(self, context, m: VoxelMap) -> VoxelMap:
+        depth = self._depth.port.Eval(context)
+        X_WC = self._pose.port.Eval(context)
+        points = self._projection.points(depth.data, X_WC)
+        before = len(m)
+        m = m.added(points)
+        if len(m) == before:
+            return m
+        query = self._query.Eval(context)
+        seen = set()
+        for p in m.points[before:]:
+            for d in query.ComputeSignedDistanceToPoint(p, SEEN_TOLERANCE):
+                index = self._obstacle_index.get(d.id_G.get_value())
+                if index is not None:
+                    seen.add(index)
+        return m.added((), seen) if seen else m
+
+    def _calc_proximity(self, context, output):
+        m = context.get_abstract_state(self._map).get_value()
+        truth = self._truth.Eval(context)
+        prox = Proximity()
+        for name in ("self_distance", "self_ids", "self_parts", "self_points",
+                     "self_normal"):
+            setattr(prox, name, getattr(truth, name))
+        if len(m):
+            self._map_pairs(self._query.Eval(context), m, prox)
+        output.set_value(prox)
+
+    def _map_pairs(self, query, m: VoxelMap, prox: Proximity):
+        """Per robot geometry, the map's closest point in each region in range."""
+        influence = self._influence
+        poses = [query.GetPoseInWorld(gid) for gid, *_ in self._geometries]
+        centres = np.array([X.translation() for X in poses])
+        reach = self._bounds + influence
+        pts = m.points
+        lo, hi = (centres - reach[:, None]).min(0), (centres + reach[:, None]).max(0)
+        pts = pts[np.all((pts >= lo) & (pts <= hi), axis=1)]
+        if not len(pts):
+            return
+        d2 = ((pts[:, None, :] - centres[None, :, :]) ** 2).sum(-1)
+        near = d2 <= reach[None, :] ** 2
+        cos_region = math.cos(REGION_ANGLE)
+        for j in np.flatnonzero(near.any(0)):
+            gid, part, kind, dims = self._geometries[j]
+            R = poses[j].rotation().matrix()
+            p_G = (pts[near[:, j]] - centres[j]) @ R
+            d, witness, grad = signed_distances(kind, dims, p_G)
+            inside = d < influence
+            if not inside.any():
+                continue
+            d, witness, n_away = d[inside], witness[inside], -(grad[inside] @ R.T)
+            order = np.argsort(d, kind="stable")
+            d, witness, n_away = d[order], witness[order], n_away[order]
+            left = np.ones(len(d), dtype=bool)
+            for region in REGIONS:
+                k = int(np.argmax(left))
+                prox.distance.append(float(d[k]))
+                prox.robot_id.append(gid)
+                prox.part.append(part)
+                prox.obstacle_id.append(region)
+                prox.obstacle.append(REGION_NAMES[region])
+                prox.p_GC.append(witness[k])
+                prox.n_away.append(n_away[k])
+                left &= n_away @ n_away[k] <= cos_region
+                if not left.any():
+                    break

@@ -1,0 +1,160 @@
+"""The ring of 24 ultrasonic sensors round the base (the paper's robot, section 1).
+
+One sensor every 15 deg at the base's side, at SONAR_HEIGHT. The base translates
+and never turns, so each sensor's bearing is fixed in the world. A cone beam of
+BEAM_WIDTH; the first echo within it gives the range. Sensors fire in sequence,
+FIRED_TOGETHER opposite ones per firing, so a full ring every
+SENSORS / FIRED_TOGETHER firings. A ray that meets a surface at incidence above
+CRITICAL_INCIDENCE reflects away (a specular miss); a range below MIN_RANGE or
+beyond MAX_RANGE is no reading; the range has Gaussian noise, seeded by the
+scenario's seed and the firing's number (the same run, the same readings).
+The cone is sampled by BEAM_RAYS rays, cast in closed form (`raycast`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import QueryObject
+from pydrake.systems.framework import LeafSystem
+
+from mmdrake.core.robot import RobotModel
+from mmdrake.perception.raycast import cast, primitive
+
+SENSORS = 24  # (count): one every 15 deg
+SONAR_HEIGHT = 0.30  # m: the transducers' height above the floor
+MOUNT_RADIUS = 0.343  # m: on the base's side (its collision cylinder's radius)
+BEAM_WIDTH = math.radians(26.0)  # rad: the cone's full angle
+MIN_RANGE, MAX_RANGE = 0.15, 10.0  # m: the readings a sensor gives
+CRITICAL_INCIDENCE = math.radians(50.0)  # rad: beyond it, a surface reflects the beam away
+FIRED_TOGETHER = 2  # (count): opposite sensors fire together (no crosstalk)
+NOISE_SIGMA, NOISE_PER_M = 0.01, 0.01  # m, m/m: the range's noise, sigma + per metre
+BEAM_RAYS = 5  # (count): rays across the cone, in each of its two directions
+
+
+def bearings() -> np.ndarray:
+    """The sensors' bearings in the world (rad), sensor i at i * 15 deg."""
+    return np.arange(SENSORS) * (2.0 * math.pi / SENSORS)
+
+
+def firing(k: int) -> list[int]:
+    """The sensors fired at firing k."""
+    step = SENSORS // FIRED_TOGETHER
+    return [(k % step) + j * step for j in range(FIRED_TOGETHER)]
+
+
+def _cone(bearing: float) -> np.ndarray:
+    """Unit directions sampling the cone about a horizontal bearing."""
+    half = BEAM_WIDTH / 2
+    offsets = np.linspace(-half, half, BEAM_RAYS)
+    az, el = np.meshgrid(bearing + offsets, offsets)
+    az, el = az.ravel(), el.ravel()
+    keep = (az - bearing) ** 2 + el ** 2 <= half * half * (1 + 1e-9)
+    az, el = az[keep], el[keep]
+    return np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], 1)
+
+
+def origin(base_xy, bearing: float) -> np.ndarray:
+    """Where sensor at `bearing` sits for the base at `base_xy`."""
+    return np.array([base_xy[0] + MOUNT_RADIUS * math.cos(bearing),
+                     base_xy[1] + MOUNT_RADIUS * math.sin(bearing), SONAR_HEIGHT])
+
+
+def reading(shapes, base_xy, bearing: float, rng_normal: float):
+    """(range or inf, index of the shape echoing or -1) of one sensor."""
+    directions = _cone(bearing)
+    o = np.broadcast_to(origin(base_xy, bearing), directions.shape)
+    t, cosine, which = cast(shapes, o, directions)
+    echo = np.isfinite(t) & (cosine >= math.cos(CRITICAL_INCIDENCE))
+    if not echo.any():
+        return math.inf, -1
+    k = int(np.argmin(np.where(echo, t, np.inf)))
+    r = float(t[k]) + rng_normal * (NOISE_SIGMA + NOISE_PER_M * float(t[k]))
+    if not MIN_RANGE <= r <= MAX_RANGE:
+        return math.inf, -1
+    return r, int(which[k])
+
+
+class SonarRing(LeafSystem):
+    """Fires the ring's sensors in sequence, every `period`.
+
+    .. pydrake_system::
+
+        name: SonarRing
+        input_ports:
+        - position
+        - query
+        output_ports:
+        - readings
+
+    `readings` (4 x SENSORS): each sensor's last range (m; inf: no echo), the
+    index of the obstacle that echoed each (-1: none; for the run's report,
+    never the controller), and the base's x and y when each last fired. Firing k
+    happens at time k * period, the sensors of `firing(k)`.
+    """
+
+    def __init__(self, robot: RobotModel, obstacles, *, period: float, seed: int):
+        """`obstacles`: (GeometryId, Drake shape) of each obstacle, in order."""
+        super().__init__()
+        self._i_xy = (robot.q_index["base_x"], robot.q_index["base_y"])
+        self._ids = [gid for gid, _ in obstacles]
+        self._prims = [primitive(shape) for _, shape in obstacles]
+        self._period, self._seed = float(period), int(seed)
+        self._bearings = bearings()
+        self._position = self.DeclareVectorInputPort("position", robot.nq)
+        self._query = self.DeclareAbstractInputPort("query",
+                                                    AbstractValue.Make(QueryObject()))
+        initial = np.concatenate([np.full(SENSORS, np.inf), np.full(SENSORS, -1.0),
+                                  np.zeros(2 * SENSORS)])
+        self._state = self.DeclareDiscreteState(initial)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._fire)
+        self.DeclareStateOutputPort("readings", self._state)
+
+    def _shapes(self, context, base_xy, fired):
+        """The obstacles that could be in the fired cones: (Primitive, R, p, index)."""
+        query = self._query.Eval(context)
+        out = []
+        for i, (gid, prim) in enumerate(zip(self._ids, self._prims, strict=True)):
+            if prim is None:
+                continue
+            X = query.GetPoseInWorld(gid)
+            p = X.translation()
+            dx, dy = p[0] - base_xy[0], p[1] - base_xy[1]
+            reach = math.hypot(dx, dy) - prim.bound
+            if reach > MAX_RANGE:
+                continue
+            if reach > MOUNT_RADIUS:
+                spread = math.asin(min(1.0, prim.bound / math.hypot(dx, dy)))
+                bearing = math.atan2(dy, dx)
+                if all(abs((bearing - self._bearings[j] + math.pi) % (2 * math.pi)
+                           - math.pi) > spread + BEAM_WIDTH / 2 for j in fired):
+                    continue
+            out.append((prim, X.rotation().matrix(), p, i))
+        return out
+
+    def _fire(self, context, discrete_state):
+        k = int(round(context.get_time() / self._period))
+        q = self._position.Eval(context)
+        base_xy = (q[self._i_xy[0]], q[self._i_xy[1]])
+        fired = firing(k)
+        state = discrete_state.get_mutable_vector(self._state).get_mutable_value()
+        posed = self._shapes(context, base_xy, fired)
+        shapes = [(prim, R, p) for prim, R, p, _ in posed]
+        noise = np.random.default_rng((self._seed, k)).standard_normal(len(fired))
+        for j, sensor in enumerate(fired):
+            r, which = (math.inf, -1) if not shapes else reading(
+                shapes, base_xy, self._bearings[sensor], float(noise[j]))
+            state[sensor] = r
+            state[SENSORS + sensor] = -1 if which < 0 else posed[which][3]
+            state[2 * SENSORS + sensor] = base_xy[0]
+            state[3 * SENSORS + sensor] = base_xy[1]
+
+
+def fired_since(time: float, period: float, every: int) -> list[int]:
+    """The sensors fired in the `every` firings before `time`, for a system that
+    samples the ring every `every` periods at the same instants."""
+    k = int(round(time / period))
+    return [i for j in range(max(0, k - every), k) for i in firing(j)]
+

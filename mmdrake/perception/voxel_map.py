@@ -1,0 +1,101 @@
+"""The obstacle map: the sensed points, one per VOXEL-sized cell, with distance queries.
+
+A value (each change makes a new map), so it can sit in a Drake state and be
+copied with a context: `added` puts points in (the first in each cell),
+`carved` takes out the cells a sonar's echo shows empty (closer than the echo
+within its cone: a beam that returns at range r met nothing before it), `near`
+and `distance` query it. `seen` holds the indices of the scenario's obstacles
+some sensor has returned (the run's report, never the controller).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+VOXEL = 0.08  # m: the map's cell (one sensed point kept in each)
+_OFFSET = 1 << 20  # cells: the keys' offset (the map spans +-52 km)
+
+
+def _keys(cells: np.ndarray) -> np.ndarray:
+    c = cells.astype(np.int64) + _OFFSET
+    return (c[:, 0] << 42) | (c[:, 1] << 21) | c[:, 2]
+
+
+class VoxelMap:
+    """Sensed points: `points` (N x 3, one in a cell), `keys` their cells."""
+
+    __slots__ = ("keys", "points", "seen")
+
+    def __init__(self, keys=None, points=None, seen: frozenset = frozenset()):
+        self.keys = np.zeros(0, dtype=np.int64) if keys is None else keys
+        self.points = np.zeros((0, 3)) if points is None else points
+        self.seen = seen
+
+    def __len__(self) -> int:
+        return len(self.keys)
+
+    def __deepcopy__(self, memo) -> VoxelMap:
+        """Itself: a map is never changed in place."""
+        return self
+
+    def added(self, points: np.ndarray, seen=()) -> VoxelMap:
+        """The map with `points` (N x 3) in (one per cell) and `seen` obstacles."""
+        seen = self.seen | frozenset(seen)
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        if not len(points):
+            return self if seen == self.seen else VoxelMap(self.keys, self.points, seen)
+        cells = np.floor(points / VOXEL)
+        keys, first = np.unique(_keys(cells), return_index=True)
+        new = ~np.isin(keys, self.keys, assume_unique=True)
+        if not new.any():
+            return self if seen == self.seen else VoxelMap(self.keys, self.points, seen)
+        return VoxelMap(np.concatenate([self.keys, keys[new]]),
+                        np.concatenate([self.points, points[first[new]]]), seen)
+
+    def carved(self, apex, bearing: float, half_angle: float,
+               free_range: float) -> VoxelMap:
+        """The map without its points inside the cone from `apex` about the
+        horizontal `bearing` (half angle `half_angle`, in azimuth and elevation),
+        closer than `free_range` less a cell."""
+        if not len(self.keys):
+            return self
+        v = self.points - np.asarray(apex)
+        rho = np.hypot(v[:, 0], v[:, 1])
+        az = (np.arctan2(v[:, 1], v[:, 0]) - bearing + math.pi) % (2 * math.pi) - math.pi
+        el = np.arctan2(v[:, 2], rho)
+        inside = ((np.abs(az) <= half_angle) & (np.abs(el) <= half_angle)
+                  & (np.hypot(rho, v[:, 2]) < free_range - VOXEL))
+        if not inside.any():
+            return self
+        keep = ~inside
+        return VoxelMap(self.keys[keep], self.points[keep], self.seen)
+
+    def near(self, centre, radius: float) -> np.ndarray:
+        """The points within `radius` of `centre` (M x 3)."""
+        d = self.points - np.asarray(centre)
+        return self.points[np.einsum("ij,ij->i", d, d) <= radius * radius]
+
+    def distance(self, p) -> float:
+        """The distance from `p` to the nearest point (inf for an empty map)."""
+        if not len(self.keys):
+            return math.inf
+        d = self.points - np.asarray(p)
+        return float(np.sqrt(np.einsum("ij,ij->i", d, d).min()))
+
+
+def cap(apex, bearing: float, half_angle: float, distance: float,
+        z_range: tuple[float, float]) -> np.ndarray:
+    """Points a cell apart on the cap at `distance` from `apex` across the cone
+    (half angle `half_angle` in azimuth and elevation), within `z_range`: where
+    a sonar's echo may have come from (the beam gives no direction within it)."""
+    n = max(3, int(math.ceil(2 * half_angle * distance / VOXEL)) + 1)
+    offsets = np.linspace(-half_angle, half_angle, n)
+    az, el = np.meshgrid(bearing + offsets, offsets)
+    keep = (az - bearing) ** 2 + el ** 2 <= half_angle ** 2 * (1 + 1e-9)
+    az, el = az[keep], el[keep]
+    p = np.stack([apex[0] + distance * np.cos(el) * np.cos(az),
+                  apex[1] + distance * np.cos(el) * np.sin(az),
+                  apex[2] + distance * np.sin(el)], axis=1)
+    return p[(p[:, 2] >= z_range[0]) & (p[:, 2] <= z_range[1])]

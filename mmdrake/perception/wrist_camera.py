@@ -1,0 +1,82 @@
+"""The wrist depth camera: Drake's RgbdSensor on the gripper, rendered by VTK.
+
+A small depth image (CAMERA_WIDTH x CAMERA_HEIGHT) looking along the gripper's
+axis, from its side, rendered headless (`MakeRenderEngineVtk`, EGL). Only the
+obstacles keep the perception role: the robot's own geometry and the floor are
+taken out of it, so the camera never returns the robot itself (a perfect
+self-filter, from the robot's model) nor the known floor. `depth_points` turns
+an image into world points.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.geometry import (
+    ClippingRange,
+    DepthRange,
+    DepthRenderCamera,
+    MakeRenderEngineVtk,
+    RenderCameraCore,
+    RenderEngineVtkParams,
+    Role,
+)
+from pydrake.math import RigidTransform
+from pydrake.systems.sensors import CameraInfo, RgbdSensor
+
+from mmdrake.core.robot import RobotModel
+
+CAMERA_WIDTH, CAMERA_HEIGHT = 64, 48  # pixels
+FIELD_OF_VIEW = math.radians(60.0)  # rad: vertical
+DEPTH_NEAR, DEPTH_FAR = 0.05, 3.0  # m: the depths it measures
+CAMERA_PERIOD = 0.1  # s: one image every this long (10 Hz)
+RENDERER = "mmdrake_vtk"
+# On the gripper's side, looking along its axis (the camera's +z is the gripper's).
+X_GRIPPER_CAMERA = RigidTransform([0.0, 0.06, 0.05])
+
+
+def camera_info() -> CameraInfo:
+    return CameraInfo(CAMERA_WIDTH, CAMERA_HEIGHT, FIELD_OF_VIEW)
+
+
+def add_wrist_camera(builder, scene_graph, plant, robot: RobotModel,
+                     keep: set) -> RgbdSensor:
+    """Adds the renderer and the camera; every geometry outside `keep` (the
+    obstacles' ids) loses the perception role. Call before the context is made."""
+    inspector = scene_graph.model_inspector()
+    for gid in inspector.GetAllGeometryIds(Role.kPerception):
+        if gid not in keep:
+            scene_graph.RemoveRole(plant.get_source_id(), gid, Role.kPerception)
+    if not scene_graph.HasRenderer(RENDERER):
+        scene_graph.AddRenderer(RENDERER, MakeRenderEngineVtk(RenderEngineVtkParams()))
+    clipping = ClippingRange(DEPTH_NEAR / 2, DEPTH_FAR * 2)
+    core = RenderCameraCore(RENDERER, camera_info(), clipping, RigidTransform())
+    depth = DepthRenderCamera(core, DepthRange(DEPTH_NEAR, DEPTH_FAR))
+    gripper = plant.GetBodyByName("gripper", robot.instance)
+    sensor = builder.AddSystem(RgbdSensor(
+        plant.GetBodyFrameIdOrThrow(gripper.index()), X_GRIPPER_CAMERA, depth,
+        show_window=False))
+    sensor.set_name("wrist_camera")
+    builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
+    return sensor
+
+
+class DepthProjection:
+    """Pixel rays of the camera, computed once: `points(depth, X_WC)`."""
+
+    def __init__(self, info: CameraInfo | None = None, stride: int = 1):
+        info = info or camera_info()
+        u, v = np.meshgrid(np.arange(0, info.width(), stride),
+                           np.arange(0, info.height(), stride))
+        self._u, self._v = u.ravel(), v.ravel()
+        self._rays = np.stack([(self._u - info.center_x()) / info.focal_x(),
+                               (self._v - info.center_y()) / info.focal_y(),
+                               np.ones(self._u.size)], axis=1)
+
+    def points(self, depth: np.ndarray, X_WC: RigidTransform) -> np.ndarray:
+        """World points (N x 3) of the pixels with a measured depth."""
+        z = np.asarray(depth).reshape(depth.shape[0], depth.shape[1])[self._v, self._u]
+        ok = np.isfinite(z) & (z >= DEPTH_NEAR) & (z <= DEPTH_FAR)
+        p_C = self._rays[ok] * z[ok, None]
+        return p_C @ X_WC.rotation().matrix().T + X_WC.translation()

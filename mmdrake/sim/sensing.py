@@ -1,0 +1,74 @@
+"""Sensed mode's systems in the diagram (`perception: {source: sensors}`, issue 21).
+
+The sonar ring and the wrist camera feed the obstacle map (mmdrake.perception);
+the avoid schema reads its pairs from the map (`sensed_proximity`) and every
+system reading the avoid schema's `proximity` (circulation, sliding, the velocity
+damper) sees the map's pairs. A second avoid system, not a schema, keeps the
+ground-truth pairs for the run monitor, which judges the run on the truth.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from pydrake.geometry import Role
+
+from mmdrake.core.avoid_static_obstacle import AvoidStaticObstacles, RepulsionProfile
+from mmdrake.perception.obstacle_map import REGION_NAMES, ObstacleMap
+from mmdrake.perception.sonar import SonarRing
+from mmdrake.perception.wrist_camera import add_wrist_camera
+from mmdrake.pilot.state import PilotEvent
+
+TRUTH = "truth_proximity"  # the system giving the monitor its ground-truth pairs
+
+
+def add_sensing(w, profile: RepulsionProfile):
+    """Adds the sensors, the map and the ground-truth pairs to Wiring `w`;
+    returns the map's names of sensed regions, the avoid schema's `obstacle_names`."""
+    s, world = w.s, w.world
+    inspector = world.scene_graph.model_inspector()
+    obstacle_ids = list(world.obstacle_names)
+    truth = w.add(AvoidStaticObstacles(
+        w.robot, world.robot_geometries, world.obstacle_names, profile=profile),
+        TRUTH, query=w.query, position=w.position)
+    ring = w.add(SonarRing(
+        w.robot, [(gid, inspector.GetShape(gid)) for gid in obstacle_ids],
+        period=s.control_period, seed=s.seed), "sonar_ring",
+        position=w.position, query=w.query)
+    keep = {inspector.GetGeometryIdByName(
+        inspector.GetFrameId(gid), Role.kPerception, f"{name}_visual")
+        for gid, name in world.obstacle_names.items()}
+    camera = add_wrist_camera(w.builder, world.scene_graph, world.plant, w.robot, keep)
+    w.systems["wrist_camera"] = camera
+    w.add(ObstacleMap(
+        w.robot, world.robot_geometries, inspector, obstacle_ids,
+        influence=profile.influence, period=s.control_period), "obstacle_map",
+        sonar=ring.GetOutputPort("readings"), query=w.query,
+        truth_proximity=truth.GetOutputPort("proximity"),
+        camera_depth=camera.depth_image_32F_output_port(),
+        camera_pose=camera.body_pose_in_world_output_port())
+    return dict(REGION_NAMES)
+
+
+def connect_sensed(w):
+    """The avoid schema's pairs from the map."""
+    w.builder.Connect(w.out("obstacle_map", "proximity"),
+                      w.systems["avoid_static_obstacle"].GetInputPort("sensed_proximity"))
+
+
+def monitor_proximity(w):
+    """The pairs the run monitor reads: the ground truth's."""
+    name = TRUTH if TRUTH in w.systems else "avoid_static_obstacle"
+    return w.out(name, "proximity")
+
+
+def known_before_start(w):
+    """The obstacles the pilot plans on before the start, and its configuration:
+    in sensed mode none, and no timed motion (the base follows the schemas, which
+    read the map); otherwise the scenario's."""
+    if not w.sensed:
+        return w.s.obstacles, w.s.pilot
+    w.pilot_events.append(PilotEvent(
+        0.0, "sensed", "the obstacles are only sensed: no timed motion planned, the "
+        "base follows the schemas, which read the obstacle map"))
+    return [], dataclasses.replace(w.s.pilot, plan_first=False)
