@@ -1,17 +1,21 @@
 """The obstacle map the schemas read in sensed mode, fed by the sonar ring and the
 wrist camera (issue 21).
 
-`ObstacleMap` holds a VoxelMap as state. At each control period it takes the
-sonar firing of the period before: an echo at range r carves the cone empty up
-to r and puts in the arc at r (`voxel_map.arc`); every CAMERA_PERIOD it puts in
-the wrist camera's depth points. Its `proximity` output is the avoid schema's
-`Proximity` computed from the map instead of the obstacles: SceneGraph's
-`ComputeSignedDistanceToPoint` for the map points near the robot, kept for the
-robot's geometries, and per geometry the closest point in each direction
-(directions within REGION_ANGLE of a closer pair's are one region, as one
-obstacle's nearest point): the same pairs, so the reactive core is unchanged.
-The robot's self pairs come from the ground-truth query (the robot knows its
-own pose).
+`ObstacleMap` holds a VoxelMap as state. Every MAP_PERIOD it takes the sonar
+firings since the last: an echo at range r clears the beam's cone up to r (a
+beam that returns at r met nothing before it) and puts in the cap at r across
+the sensor's SECTOR and the beam's height (`voxel_map.cap`; the beam gives no
+direction within it: spread over the sector the sensor stands for, its
+neighbours' beams, which overlap it, clear the parts that are empty); and it
+puts in the wrist camera's depth points. Its
+`proximity` output is the avoid schema's `Proximity` computed from the map
+instead of the obstacles: the signed distances of the map points near the robot
+to the robot's geometries (`point_distance`, SceneGraph's
+`ComputeSignedDistanceToPoint` in closed form, vectorised), and per geometry
+the closest point in each direction (directions within REGION_ANGLE of a
+closer pair's are one region, as one obstacle's nearest point): the same
+pairs, so the reactive core is unchanged. The robot's self pairs come from the
+ground-truth query (the robot knows its own pose).
 """
 
 from __future__ import annotations
@@ -39,7 +43,8 @@ MAP_PERIOD = CAMERA_PERIOD
 
 REGION_ANGLE = math.radians(60.0)  # rad: a geometry's pairs nearer in direction: one region
 MAX_REGIONS = 4  # (count): regions kept per robot geometry
-SECTOR = math.radians(15.0)  # rad: an echo's points and the space it clears span its sensor's sector
+SECTOR = math.radians(15.0)  # rad: an echo's points span this azimuth (the sensors')
+MISS_CLEAR = (0.3, 2.0)  # m: no echo clears the beam between these (not its blind zone)
 MAP_RANGE = 3.0  # m: farther sonar echoes only carve the map (they put no points in)
 SONAR_Z_RANGE = (0.02, 0.65)  # m: the heights of a sonar echo's points (the base's)
 SEEN_TOLERANCE = 0.03  # m: a camera point this near an obstacle's surface has seen it
@@ -116,6 +121,7 @@ class ObstacleMap(LeafSystem):
             "camera_depth", AbstractValue.Make(ImageDepth32F())))
         self._pose = OptionalInput(self.DeclareAbstractInputPort(
             "camera_pose", AbstractValue.Make(RigidTransform())))
+        self.latest = VoxelMap()
         self._map = self.DeclareAbstractState(AbstractValue.Make(VoxelMap()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._every * period, 0.0,
                                                      self._update)
@@ -133,21 +139,23 @@ class ObstacleMap(LeafSystem):
         if t > 0 and self._depth.has_value(context):
             m = self._add_camera(context, m)
         state.get_mutable_abstract_state(self._map).set_value(m)
+        self.latest = m  # for the run's report, as the monitor's log
 
     def _add_sonar(self, m: VoxelMap, readings, fired) -> VoxelMap:
         n = sonar.SENSORS
-        half = SECTOR / 2
+        half = sonar.BEAM_WIDTH / 2
         for i in fired:
             r = readings[i]
-            if not math.isfinite(r):
-                continue
             bearing = self._bearings[i]
             apex = sonar.origin((readings[2 * n + i], readings[3 * n + i]), bearing)
+            if not math.isfinite(r):
+                m = m.carved(apex, bearing, half, MISS_CLEAR[1], MISS_CLEAR[0])
+                continue
             m = m.carved(apex, bearing, half, r)
             if r > MAP_RANGE:
                 continue
             seen = () if readings[n + i] < 0 else (int(readings[n + i]),)
-            m = m.added(cap(apex, bearing, half, r, SONAR_Z_RANGE), seen)
+            m = m.added(cap(apex, bearing, SECTOR / 2, half, r, SONAR_Z_RANGE), seen)
         return m
 
     def _add_camera(self, context, m: VoxelMap) -> VoxelMap:

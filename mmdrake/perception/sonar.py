@@ -62,9 +62,10 @@ def origin(base_xy, bearing: float) -> np.ndarray:
                      base_xy[1] + MOUNT_RADIUS * math.sin(bearing), SONAR_HEIGHT])
 
 
-def reading(shapes, base_xy, bearing: float, rng_normal: float):
-    """(range or inf, index of the shape echoing or -1) of one sensor."""
-    directions = _cone(bearing)
+def reading(shapes, base_xy, bearing: float, rng_normal: float, directions=None):
+    """(range or inf, index of the shape echoing or -1) of one sensor
+    (`directions`: its `_cone`, when computed before)."""
+    directions = _cone(bearing) if directions is None else directions
     o = np.broadcast_to(origin(base_xy, bearing), directions.shape)
     t, cosine, which = cast(shapes, o, directions)
     echo = np.isfinite(t) & (cosine >= math.cos(CRITICAL_INCIDENCE))
@@ -103,6 +104,7 @@ class SonarRing(LeafSystem):
         self._prims = [primitive(shape) for _, shape in obstacles]
         self._period, self._seed = float(period), int(seed)
         self._bearings = bearings()
+        self._cones = [_cone(b) for b in self._bearings]
         self._position = self.DeclareVectorInputPort("position", robot.nq)
         self._query = self.DeclareAbstractInputPort("query",
                                                     AbstractValue.Make(QueryObject()))
@@ -145,7 +147,8 @@ class SonarRing(LeafSystem):
         noise = np.random.default_rng((self._seed, k)).standard_normal(len(fired))
         for j, sensor in enumerate(fired):
             r, which = (math.inf, -1) if not shapes else reading(
-                shapes, base_xy, self._bearings[sensor], float(noise[j]))
+                shapes, base_xy, self._bearings[sensor], float(noise[j]),
+                self._cones[sensor])
             state[sensor] = r
             state[SENSORS + sensor] = -1 if which < 0 else posed[which][3]
             state[2 * SENSORS + sensor] = base_xy[0]

@@ -55,10 +55,10 @@ class VoxelMap:
                         np.concatenate([self.points, points[first[new]]]), seen)
 
     def carved(self, apex, bearing: float, half_angle: float,
-               free_range: float) -> VoxelMap:
+               free_range: float, from_range: float = 0.0) -> VoxelMap:
         """The map without its points inside the cone from `apex` about the
         horizontal `bearing` (half angle `half_angle`, in azimuth and elevation),
-        closer than `free_range` less a cell."""
+        from `from_range` to `free_range` less a cell."""
         if not len(self.keys):
             return self
         v = self.points - np.asarray(apex)
@@ -66,7 +66,8 @@ class VoxelMap:
         az = (np.arctan2(v[:, 1], v[:, 0]) - bearing + math.pi) % (2 * math.pi) - math.pi
         el = np.arctan2(v[:, 2], rho)
         inside = ((np.abs(az) <= half_angle) & (np.abs(el) <= half_angle)
-                  & (np.hypot(rho, v[:, 2]) < free_range - VOXEL))
+                  & (np.hypot(rho, v[:, 2]) < free_range - VOXEL)
+                  & (np.hypot(rho, v[:, 2]) >= from_range))
         if not inside.any():
             return self
         keep = ~inside
@@ -85,16 +86,17 @@ class VoxelMap:
         return float(np.sqrt(np.einsum("ij,ij->i", d, d).min()))
 
 
-def cap(apex, bearing: float, half_angle: float, distance: float,
+def cap(apex, bearing: float, azimuth: float, elevation: float, distance: float,
         z_range: tuple[float, float]) -> np.ndarray:
-    """Points a cell apart on the cap at `distance` from `apex` across the cone
-    (half angle `half_angle` in azimuth and elevation), within `z_range`: where
-    a sonar's echo may have come from (the beam gives no direction within it)."""
-    n = max(3, int(math.ceil(2 * half_angle * distance / VOXEL)) + 1)
-    offsets = np.linspace(-half_angle, half_angle, n)
-    az, el = np.meshgrid(bearing + offsets, offsets)
-    keep = (az - bearing) ** 2 + el ** 2 <= half_angle ** 2 * (1 + 1e-9)
-    az, el = az[keep], el[keep]
+    """Points about a cell apart at `distance` from `apex`, within `azimuth` of
+    the horizontal `bearing` and `elevation` of the horizontal, and within
+    `z_range`: where a sonar's echo may have come from (the beam gives no
+    direction within it)."""
+    def angles(half):
+        n = max(3, int(math.ceil(2 * half * distance / VOXEL)) + 1)
+        return np.linspace(-half, half, n)
+    az, el = np.meshgrid(bearing + angles(azimuth), angles(elevation))
+    az, el = az.ravel(), el.ravel()
     p = np.stack([apex[0] + distance * np.cos(el) * np.cos(az),
                   apex[1] + distance * np.cos(el) * np.sin(az),
                   apex[2] + distance * np.sin(el)], axis=1)

@@ -72,3 +72,18 @@ def known_before_start(w):
         0.0, "sensed", "the obstacles are only sensed: no timed motion planned, the "
         "base follows the schemas, which read the obstacle map"))
     return [], dataclasses.replace(w.s.pilot, plan_first=False)
+
+
+def perception_report(built, report: dict) -> dict:
+    """The sensed run's part of the report: the map's size, the obstacles some
+    sensor returned and those none did, and `failure_cause` `unsensed_obstacle`
+    when the run failed (not reached, or a contact) at an obstacle never sensed."""
+    m = built.systems["obstacle_map"].latest
+    names = [ob.name for ob in built.scenario.obstacles]
+    unsensed = [n for i, n in enumerate(names) if i not in m.seen]
+    closest = (report.get("min_clearance_between") or [None, None])[1]
+    failed = report["status"] != "reached" or (report["min_clearance"] or 1.0) < 0
+    cause = "unsensed_obstacle" if failed and closest in unsensed else None
+    return {"source": "sensors", "map_points": len(m),
+            "sensed_obstacles": [n for n in names if n not in unsensed],
+            "unsensed_obstacles": unsensed, "failure_cause": cause}

@@ -14,7 +14,7 @@ from pydrake.systems.framework import EventStatus
 
 from mmdrake.core.robot import DRIVE_SPEED_LIMIT, RATES
 from mmdrake.sim import config as sc
-from mmdrake.sim import feasibility, recording
+from mmdrake.sim import feasibility, recording, sensing
 from mmdrake.sim.builder import MobileManipulatorDiagram, build_diagram
 
 # The run monitor's `drive_speeds` stages, in order: what each drop between them is.
@@ -207,6 +207,11 @@ def make_report(built: MobileManipulatorDiagram, status: str, traj: dict,
     }
     if s.dynamics.enabled:
         report["dynamics"] = built.integrator.report(traj)
+    if sc.sensed(s):
+        report["perception"] = p = sensing.perception_report(built, report)
+        if p["failure_cause"]:
+            report["failure"] = (f"{report['failure'] or 'contact'}: at obstacle "
+                                 f"'{report['min_clearance_between'][1]}', never sensed")
     return report
 
 

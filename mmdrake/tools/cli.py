@@ -38,8 +38,8 @@ class UsageError(Exception):
 # ---------------------------------------------------------------- run
 
 def _apply_overrides(scenario, args, source: str):
-    """Applies --goal/--duration/--seed/--dynamics and checks the result like the
-    file itself.
+    """Applies --goal/--duration/--seed/--dynamics/--perception and checks the
+    result like the file itself.
 
     A value that the scenario check rejects is reported against its option.
     """
@@ -60,6 +60,9 @@ def _apply_overrides(scenario, args, source: str):
     if getattr(args, "dynamics", False):
         scenario.dynamics.enabled = True
         given["dynamics"] = "--dynamics"
+    if getattr(args, "perception", None):
+        scenario.perception.source = args.perception
+        given["perception.source"] = f"--perception {args.perception}"
     if not given:
         return scenario
     try:

@@ -99,6 +99,10 @@ def add_run_parser(sub, func) -> argparse.ArgumentParser:
                       help="dynamic mode: the robot as a MultibodyPlant with gravity, "
                            "effort limits and contact, driven by a torque controller "
                            "(the scenario's `dynamics: {enabled: true}`)")
+    over.add_argument("--perception", choices=("truth", "sensors"),
+                      help="what the schemas and the pilot know of the obstacles: "
+                           "SceneGraph's truth, or the sonar ring's and the wrist "
+                           "camera's map (the scenario's `perception: {source: ...}`)")
     look = run.add_argument_group("recording and figures")
     look.add_argument("--fps", type=_finite_float, metavar="N",
                       help="frames per second of the recording (default 30)")

@@ -116,6 +116,8 @@ def _handle(args) -> int:
         else {"default": {}}
     if args.dynamics:  # the dynamic mode beside the variants (issue 20)
         variants["dynamics"] = {"dynamics": {"enabled": True}}
+    if args.sensors:  # the sensed mode beside the variants (issue 21)
+        variants["sensors"] = {"perception": {"source": "sensors"}}
     if args.write_scene is not None:
         return _write_scene(args, variants)
     opts = _options(args, variants)
@@ -226,6 +228,9 @@ def register_cli(sub) -> None:
     p.add_argument("--dynamics", action="store_true",
                    help="add the variant dynamics='{dynamics: {enabled: true}}': the "
                         "dynamic mode (a MultibodyPlant at a 1 ms step) beside the others")
+    p.add_argument("--sensors", action="store_true",
+                   help="add the variant sensors='{perception: {source: sensors}}': the "
+                        "schemas and the pilot on the sonar's and the camera's map")
     p.add_argument("--workers", type=_positive, metavar="W",
                    help="local processes for the suite (default: every core; 1 runs "
                         "serially in this process)")
