@@ -121,7 +121,7 @@ class ObstacleMap(LeafSystem):
             "camera_depth", AbstractValue.Make(ImageDepth32F())))
         self._pose = OptionalInput(self.DeclareAbstractInputPort(
             "camera_pose", AbstractValue.Make(RigidTransform())))
-        self.latest = VoxelMap()
+        self.latest, self.updates = VoxelMap(), 0
         self._map = self.DeclareAbstractState(AbstractValue.Make(VoxelMap()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._every * period, 0.0,
                                                      self._update)
@@ -139,7 +139,8 @@ class ObstacleMap(LeafSystem):
         if t > 0 and self._depth.has_value(context):
             m = self._add_camera(context, m)
         state.get_mutable_abstract_state(self._map).set_value(m)
-        self.latest = m  # for the run's report, as the monitor's log
+        # For the run's report and the pilot's navigator, as the monitor's log.
+        self.latest, self.updates = m, self.updates + 1
 
     def _add_sonar(self, m: VoxelMap, readings, fired) -> VoxelMap:
         n = sonar.SENSORS

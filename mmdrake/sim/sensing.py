@@ -14,9 +14,11 @@ import dataclasses
 from pydrake.geometry import Role
 
 from mmdrake.core.avoid_static_obstacle import AvoidStaticObstacles, RepulsionProfile
+from mmdrake.perception.map_navigator import MapNavigator
 from mmdrake.perception.obstacle_map import REGION_NAMES, ObstacleMap
 from mmdrake.perception.sonar import SonarRing
 from mmdrake.perception.wrist_camera import add_wrist_camera
+from mmdrake.pilot.navigator import route_navigator
 from mmdrake.pilot.state import PilotEvent
 
 TRUTH = "truth_proximity"  # the system giving the monitor its ground-truth pairs
@@ -60,6 +62,17 @@ def monitor_proximity(w):
     """The pairs the run monitor reads: the ground truth's."""
     name = TRUTH if TRUTH in w.systems else "avoid_static_obstacle"
     return w.out(name, "proximity")
+
+
+def navigator(w, known, room: float, waist: float):
+    """The pilot's navigator factory: on the scenario's obstacles, or in sensed
+    mode on the map (`map_navigator`)."""
+    s = w.s
+    if not w.sensed:
+        return lambda: route_navigator(known, room, s.goal, waist)
+    obstacle_map = w.systems["obstacle_map"]
+    return lambda: MapNavigator(lambda: (obstacle_map.latest, obstacle_map.updates),
+                                room, s.goal, waist)
 
 
 def known_before_start(w):

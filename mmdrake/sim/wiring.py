@@ -37,7 +37,6 @@ from mmdrake.pilot.damping_choice import choose_damping
 from mmdrake.pilot.final_pose import CONFIGURE_GAIN
 from mmdrake.pilot.motion_plan import plan_to_reach
 from mmdrake.pilot.move_to_waypoint import MoveToWaypoint
-from mmdrake.pilot.navigator import route_navigator
 from mmdrake.pilot.state import FinalPose, PilotEvent
 from mmdrake.pilot.supervisor import Pilot
 from mmdrake.pilot.tuck import gap_spans, walls
@@ -202,7 +201,7 @@ class Wiring:
         gaps = (lambda motion: gap_spans(motion, fps, s.goal, waist)) if fps else None
         pilot = self.add(Pilot(
             config, robot, s.goal, progress=s.stop.stuck_progress,
-            navigator=lambda: route_navigator(known, room, s.goal, waist),
+            navigator=sensing.navigator(self, known, room, waist),
             motion_plan=lambda: plan_to_reach(known, room, s.goal, start, waist,
                                               base_target=target),
             initial_events=tuple(self.pilot_events), waist_margin=JOINT_LIMIT_MARGIN,
