@@ -43,7 +43,7 @@ MAP_PERIOD = CAMERA_PERIOD
 
 REGION_ANGLE = math.radians(60.0)  # rad: a geometry's pairs nearer in direction: one region
 MAX_REGIONS = 4  # (count): regions kept per robot geometry
-SECTOR = math.radians(15.0)  # rad: an echo's points span this azimuth (the sensors')
+SECTOR = math.radians(7.5)  # rad: an echo's points span this azimuth about the beam's axis
 MISS_CLEAR = (0.3, 2.0)  # m: no echo clears the beam between these (not its blind zone)
 MAP_RANGE = 3.0  # m: farther sonar echoes only carve the map (they put no points in)
 SONAR_Z_RANGE = (0.02, 0.65)  # m: the heights of a sonar echo's points (the base's)
@@ -122,6 +122,7 @@ class ObstacleMap(LeafSystem):
         self._pose = OptionalInput(self.DeclareAbstractInputPort(
             "camera_pose", AbstractValue.Make(RigidTransform())))
         self.latest, self.updates = VoxelMap(), 0
+        self.history: list[tuple[float, VoxelMap]] = []
         self._map = self.DeclareAbstractState(AbstractValue.Make(VoxelMap()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._every * period, 0.0,
                                                      self._update)
@@ -139,7 +140,10 @@ class ObstacleMap(LeafSystem):
         if t > 0 and self._depth.has_value(context):
             m = self._add_camera(context, m)
         state.get_mutable_abstract_state(self._map).set_value(m)
-        # For the run's report and the pilot's navigator, as the monitor's log.
+        # For the run's report, the pilot's navigator and the recording, as the
+        # monitor's log.
+        if m is not self.latest:
+            self.history.append((t, m))
         self.latest, self.updates = m, self.updates + 1
 
     def _add_sonar(self, m: VoxelMap, readings, fired) -> VoxelMap:

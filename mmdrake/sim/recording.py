@@ -17,12 +17,15 @@ import logging
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatParams, Rgba, Sphere
 from pydrake.math import RigidTransform
+from pydrake.perception import PointCloud
 
 DEFAULT_FPS = 30.0
 GOAL_RGBA = Rgba(0.10, 0.70, 0.25, 0.85)
 TIP_PATH_RGBA = Rgba(0.85, 0.15, 0.15, 1.0)
 BASE_PATH_RGBA = Rgba(0.15, 0.30, 0.85, 1.0)
 PLAN_PATH_RGBA = Rgba(0.55, 0.25, 0.85, 1.0)  # the route lamp's purple
+SENSED_RGBA = Rgba(0.95, 0.20, 0.60, 1.0)  # the sensed map's points
+SENSED_SNAPSHOT = 0.5  # s: the recording shows the sensed map at this interval
 # The pilot's lamp above the goal, one colour per state (hidden while nominal).
 PILOT_LAMPS = {"final": Rgba(0.10, 0.60, 0.95, 0.95),
                "route": Rgba(0.55, 0.25, 0.85, 0.95),
@@ -99,6 +102,7 @@ class Recorder:
         """Stops recording, draws the paths, publishes; returns the HTML."""
         m = self.meshcat
         add_pilot_events(m, self.built, result.report.get("pilot_events", []))
+        add_sensed_points(m, self.built)
         m.StopRecording()
         add_paths(m, self.built, result.trajectory)
         m.PublishRecording()
@@ -122,6 +126,30 @@ def add_paths(meshcat: Meshcat, built, trajectory: dict) -> None:
         plan = np.column_stack([motion.states[:, :2], np.full(len(motion.states), 0.005)])
         meshcat.SetLine("/paths/planned_base", np.ascontiguousarray(plan.T), 2.0,
                         PLAN_PATH_RGBA)
+
+
+def add_sensed_points(meshcat: Meshcat, built) -> None:
+    """In sensed mode, the obstacle map's points under `/sensed` (toggleable in
+    Meshcat's tree): one point cloud per SENSED_SNAPSHOT seconds, each visible
+    from its time to the next. Call while the recording is still on."""
+    obstacle_map = built.systems.get("obstacle_map")
+    if obstacle_map is None or not obstacle_map.history:
+        return
+    shown = []
+    for t, m in obstacle_map.history:
+        if not shown or t >= shown[-1][0] + SENSED_SNAPSHOT:
+            shown.append((t, m))
+    shown[-1] = (shown[-1][0], obstacle_map.latest)
+    for k, (t, m) in enumerate(shown):
+        path = f"/sensed/points_{k:03d}"
+        cloud = PointCloud(len(m))
+        if len(m):
+            cloud.mutable_xyzs()[:] = m.points.T
+        meshcat.SetObject(path, cloud, point_size=0.04, rgba=SENSED_RGBA)
+        meshcat.SetProperty(path, "visible", k == 0, 0.0)
+        if k:
+            meshcat.SetProperty(f"/sensed/points_{k - 1:03d}", "visible", False, t)
+            meshcat.SetProperty(path, "visible", True, t)
 
 
 def add_pilot_events(meshcat: Meshcat, built, events) -> None:

@@ -10,6 +10,7 @@ DEFAULT_POSES = 6
 TIP_COLOR = "#d62728"
 BASE_PATH_COLOR = "#1f4fbf"
 PLAN_COLOR = "#8c40d9"  # the pilot's timed motion: the recording's route purple
+SENSED_COLOR = "#f23399"  # the sensed map's points: the recording's pink
 GOAL_COLOR = "#1a9e3f"
 
 

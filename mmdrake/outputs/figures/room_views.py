@@ -19,6 +19,7 @@ from mmdrake.outputs.figures.common import (
     DPI,
     GOAL_COLOR,
     PLAN_COLOR,
+    SENSED_COLOR,
     TIP_COLOR,
     figure_size,
 )
@@ -97,6 +98,11 @@ def _draw_top(ax, built, xy_base: np.ndarray, tip: np.ndarray, goal: np.ndarray)
     if motion is not None and len(motion.states) > 1:
         ax.plot(motion.states[:, 0], motion.states[:, 1], "-", color=PLAN_COLOR,
                 lw=3.0, alpha=0.45, zorder=3, label="planned base motion")
+    sensed = built.systems.get("obstacle_map")
+    if sensed is not None and len(sensed.latest):
+        p = sensed.latest.points
+        ax.plot(p[:, 0], p[:, 1], ".", ms=2.0, color=SENSED_COLOR, zorder=3,
+                label="sensed map (end)")
     ax.plot(xy_base[:, 0], xy_base[:, 1], "--", color=BASE_PATH_COLOR, lw=1.4,
             zorder=3, label="base path")
     ax.plot(tip[:, 0], tip[:, 1], "-", color=TIP_COLOR, lw=1.4, zorder=3,
