@@ -1,6 +1,6 @@
 """The package's layers: dependencies point one way, the paper's core alone.
 
-    core <- extensions <- pilot <- sim <- outputs <- tools
+    core <- extensions <- pilot <- perception <- sim <- outputs <- tools
 
 A module may import from its own layer and the layers to its left only; nothing
 under mmdrake/core imports from outside it. Modules stay short (about 400 lines
@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "mmdrake"
-LAYERS = ("core", "extensions", "pilot", "sim", "outputs", "tools")
+LAYERS = ("core", "extensions", "pilot", "perception", "sim", "outputs", "tools")
 MODULES = sorted(p for p in PACKAGE.rglob("*.py") if p.name != "__main__.py")
 
 

@@ -223,3 +223,20 @@ def test_a_failure_at_an_obstacle_never_sensed_is_classified_so():
     report.update(min_clearance=0.1)
     assert sensing.perception_report(_Built(s, {0}), report)["failure_cause"] is None
 
+
+
+def test_the_pilots_navigator_plans_on_the_map_and_again_as_it_grows():
+    from mmdrake.perception.map_navigator import REPLAN_UPDATES, MapNavigator
+    state = {"map": VoxelMap(), "updates": 0}
+    nav = MapNavigator(lambda: (state["map"], state["updates"]), 5.0, [4.0, 2.5, 0.6],
+                       math.pi)
+    free = nav.cost_at(1.0, 2.5)
+    # A wall across the room's middle, with a gap at its top end.
+    wall = np.array([[2.5, y, 0.3] for y in np.arange(0.0, 4.0, 0.04)])
+    state.update(map=state["map"].added(wall), updates=REPLAN_UPDATES - 1)
+    assert nav.cost_at(1.0, 2.5) == free and nav.plans == 1  # not yet
+    state["updates"] = REPLAN_UPDATES
+    around = nav.cost_at(1.0, 2.5)
+    assert nav.plans == 2 and around > free + 1.0
+    waypoint = nav.waypoint(1.0, 2.5)
+    assert waypoint[1] > 2.5  # toward the gap

@@ -20,6 +20,7 @@ from mmdrake.perception.voxel_map import VoxelMap
 from mmdrake.pilot.navigator import Navigator, route_navigator
 
 FOOTPRINT_CELL = 0.1  # m: the navigator keeps one map point per cell of this side
+POINT_RADIUS = 1e-3  # m: each point's circle (a footprint needs a radius)
 REPLAN_UPDATES = 10  # (count): the map's updates between two plans, at the least
 
 
@@ -35,13 +36,13 @@ class _Circle:
 
 def map_footprints(m: VoxelMap) -> list:
     """The map's points below the base's top, one per FOOTPRINT_CELL (the
-    lowest-indexed point of each cell, as a circle of radius 0)."""
+    first point of each cell, as a circle of POINT_RADIUS)."""
     low = m.points[m.points[:, 2] <= BASE_HEIGHT]
     if not len(low):
         return []
     _, first = np.unique(np.floor(low[:, :2] / FOOTPRINT_CELL), axis=0,
                          return_index=True)
-    return [_Circle(float(x), float(y), 0.0) for x, y in low[np.sort(first), :2]]
+    return [_Circle(float(x), float(y), POINT_RADIUS) for x, y in low[np.sort(first), :2]]
 
 
 class MapNavigator:

@@ -3,11 +3,11 @@ wrist camera (issue 21).
 
 `ObstacleMap` holds a VoxelMap as state. Every MAP_PERIOD it takes the sonar
 firings since the last: an echo at range r clears the beam's cone up to r (a
-beam that returns at r met nothing before it) and puts in the cap at r across
-the sensor's SECTOR and the beam's height (`voxel_map.cap`; the beam gives no
-direction within it: spread over the sector the sensor stands for, its
-neighbours' beams, which overlap it, clear the parts that are empty); and it
-puts in the wrist camera's depth points. Its
+beam that returns at r met nothing before it; no echo clears it over
+MISS_CLEAR) and puts in the cap at r across SECTOR about the beam's axis and
+the beam's height (`voxel_map.cap`; the beam gives no direction within it: the
+echo is put near the axis, and the neighbours' beams, which overlap it, clear
+what is empty); and it puts in the wrist camera's depth points. Its
 `proximity` output is the avoid schema's `Proximity` computed from the map
 instead of the obstacles: the signed distances of the map points near the robot
 to the robot's geometries (`point_distance`, SceneGraph's

@@ -55,9 +55,7 @@ def _box(o, d, h):
     h = np.asarray(h)
     with np.errstate(divide="ignore", invalid="ignore"):
         t1, t2 = (-h - o) / d, (h - o) / d
-    near, far = np.minimum(t1, t2), np.maximum(t1, t2)
-    near = np.nan_to_num(near, nan=-np.inf)
-    far = np.nan_to_num(far, nan=np.inf)
+    near, far = np.fmin(t1, t2), np.fmax(t1, t2)  # nan (0/0: in a slab's plane) dropped
     axis = np.argmax(near, axis=1)
     t_in, t_out = near.max(axis=1), far.min(axis=1)
     t = np.where((t_out >= t_in) & (t_in > 0), t_in, np.inf)
