@@ -240,3 +240,18 @@ def test_the_pilots_navigator_plans_on_the_map_and_again_as_it_grows():
     assert nav.plans == 2 and around > free + 1.0
     waypoint = nav.waypoint(1.0, 2.5)
     assert waypoint[1] > 2.5  # toward the gap
+
+
+def test_a_sensed_run_is_the_same_run_again():
+    a, b = (run_scenario(_one_box_scenario(duration=2.0)) for _ in range(2))
+    assert np.array_equal(a.trajectory["q"], b.trajectory["q"])
+    ma, mb = (r.built.systems["obstacle_map"].latest for r in (a, b))
+    assert len(ma) > 0 and np.array_equal(ma.points, mb.points)
+
+
+def test_the_recording_draws_the_sensed_map_under_its_own_path():
+    result = run_scenario(_one_box_scenario(duration=1.0), record=True)
+    meshcat = result.built.meshcat
+    assert meshcat.HasPath("/sensed/points_000") and meshcat.HasPath("/sensed/points_001")
+    truth = run_scenario(_one_box_scenario(duration=0.2, source="truth"), record=True)
+    assert not truth.built.meshcat.HasPath("/sensed")

@@ -80,7 +80,7 @@ def _error_fields(error: Exception, t0: float) -> dict:
                 self_contact=False, min_self_clearance=None,
                 failure="error", detail=None, method=None, time_to_goal=None,
                 ratio=None, route_ratio=None, steer_ratio=None,
-                min_clearance=None, closest=None,
+                min_clearance=None, closest=None, unsensed=None, sensing_failure=None,
                 final_error=None,
                 simulated_s=None, steps=0, path=[],
                 wall_time=time.perf_counter() - t0, sim_wall_s=None, rtf=None,
@@ -137,6 +137,10 @@ def _run_fields(result, scenario, out: dict, t0: float) -> dict:
         steer_saturated_s=float(np.sum(np.abs(steer) >= 0.99 * limit)
                                 * scenario.control_period),
         breakdown=time_breakdown(r, lower),
+        # Sensed mode: the obstacles no sensor returned, and `unsensed_obstacle`
+        # when the run failed at one of them (None with ground truth).
+        unsensed=(r.get("perception") or {}).get("unsensed_obstacles"),
+        sensing_failure=(r.get("perception") or {}).get("failure_cause"),
         **_step_fields(result, scenario.control_period))
 
 
