@@ -34,7 +34,7 @@ from mmdrake.core.optional_input import OptionalInput
 from mmdrake.core.robot import RobotModel
 from mmdrake.perception import sonar
 from mmdrake.perception.point_distance import shape_params, signed_distances
-from mmdrake.perception.voxel_map import VoxelMap, cap
+from mmdrake.perception.voxel_map import VOXEL, VoxelMap, cap
 from mmdrake.perception.wrist_camera import CAMERA_PERIOD, DepthProjection
 
 # s: the map takes in the sensors' news this often (the camera's period: with the
@@ -45,9 +45,13 @@ REGION_ANGLE = math.radians(60.0)  # rad: a geometry's pairs nearer in direction
 MAX_REGIONS = 4  # (count): regions kept per robot geometry
 SECTOR = math.radians(7.5)  # rad: an echo's points span this azimuth about the beam's axis
 MISS_CLEAR = (0.3, 2.0)  # m: no echo clears the beam between these (not its blind zone)
+# rad: a beam clears the map this far above and below its axis only: what its
+# cone's rim grazes (an obstacle hanging just above it) stays in the map
+CLEAR_ELEVATION = math.radians(6.5)
 MAP_RANGE = 3.0  # m: farther sonar echoes only carve the map (they put no points in)
 SONAR_Z_RANGE = (0.02, 0.65)  # m: the heights of a sonar echo's points (the base's)
 SEEN_TOLERANCE = 0.03  # m: a camera point this near an obstacle's surface has seen it
+SEEN_SAMPLES = 300  # (count): an image's new points checked for the obstacles seen, at most
 
 
 class MapRegion:
@@ -77,6 +81,23 @@ def _bound(shape) -> float:
     return 0.5
 
 
+def _column(points: np.ndarray, apex, r: float) -> np.ndarray:
+    """Above an echo's cap, up to SONAR_Z_RANGE's top: what echoes at the base's
+    height is taken to stand up to the base's top (the beam sees no higher near
+    the robot, where the base and the turret meet it)."""
+    if not len(points):
+        return points
+    top = points[:, 2].max()
+    heights = np.arange(top + VOXEL, SONAR_Z_RANGE[1] + 1e-9, VOXEL)
+    if not len(heights):
+        return np.zeros((0, 3))
+    row = points[np.abs(points[:, 2] - apex[2]) <= VOXEL / 2][:, :2]
+    if not len(row):
+        row = points[:, :2]
+    return np.column_stack([np.repeat(row, len(heights), axis=0),
+                            np.tile(heights, len(row))])
+
+
 class ObstacleMap(LeafSystem):
     """The sensed map and the Proximity read from it (see the module docstring).
 
@@ -101,7 +122,9 @@ class ObstacleMap(LeafSystem):
     """
 
     def __init__(self, robot: RobotModel, robot_geometries: dict, inspector,
-                 obstacle_ids, *, influence: float, period: float):
+                 obstacle_ids, *, influence: float, period: float, start_scan=None):
+        """`start_scan`: a full ring's readings before the start (`SonarRing.scan`),
+        the map's first content, or None (an empty map)."""
         super().__init__()
         self._influence, self._period = float(influence), float(period)
         self._every = max(1, int(round(MAP_PERIOD / period)))
@@ -121,9 +144,11 @@ class ObstacleMap(LeafSystem):
             "camera_depth", AbstractValue.Make(ImageDepth32F())))
         self._pose = OptionalInput(self.DeclareAbstractInputPort(
             "camera_pose", AbstractValue.Make(RigidTransform())))
-        self.latest, self.updates = VoxelMap(), 0
-        self.history: list[tuple[float, VoxelMap]] = []
-        self._map = self.DeclareAbstractState(AbstractValue.Make(VoxelMap()))
+        first = VoxelMap() if start_scan is None else self._add_sonar(
+            VoxelMap(), start_scan, range(sonar.SENSORS))
+        self.latest, self.updates = first, 0
+        self.history: list[tuple[float, VoxelMap]] = [(0.0, first)]
+        self._map = self.DeclareAbstractState(AbstractValue.Make(first))
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._every * period, 0.0,
                                                      self._update)
         self.DeclareStateOutputPort("map", self._map)
@@ -154,13 +179,15 @@ class ObstacleMap(LeafSystem):
             bearing = self._bearings[i]
             apex = sonar.origin((readings[2 * n + i], readings[3 * n + i]), bearing)
             if not math.isfinite(r):
-                m = m.carved(apex, bearing, half, MISS_CLEAR[1], MISS_CLEAR[0])
+                m = m.carved(apex, bearing, half, MISS_CLEAR[1], MISS_CLEAR[0],
+                             CLEAR_ELEVATION)
                 continue
-            m = m.carved(apex, bearing, half, r)
+            m = m.carved(apex, bearing, half, r, elevation=CLEAR_ELEVATION)
             if r > MAP_RANGE:
                 continue
             seen = () if readings[n + i] < 0 else (int(readings[n + i]),)
-            m = m.added(cap(apex, bearing, SECTOR / 2, half, r, SONAR_Z_RANGE), seen)
+            points = cap(apex, bearing, SECTOR / 2, half, r, SONAR_Z_RANGE)
+            m = m.added(np.concatenate([points, _column(points, apex, r)]), seen)
         return m
 
     def _add_camera(self, context, m: VoxelMap) -> VoxelMap:
@@ -169,11 +196,12 @@ class ObstacleMap(LeafSystem):
         points = self._projection.points(depth.data, X_WC)
         before = len(m)
         m = m.added(points)
-        if len(m) == before:
+        if len(m) == before or len(m.seen) == len(self._obstacle_index):
             return m
         query = self._query.Eval(context)
         seen = set()
-        for p in m.points[before:]:
+        new = m.points[before:]
+        for p in new[::max(1, len(new) // SEEN_SAMPLES)]:
             for d in query.ComputeSignedDistanceToPoint(p, SEEN_TOLERANCE):
                 index = self._obstacle_index.get(d.id_G.get_value())
                 if index is not None:

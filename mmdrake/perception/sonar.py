@@ -114,6 +114,22 @@ class SonarRing(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._fire)
         self.DeclareStateOutputPort("readings", self._state)
 
+    def scan(self, base_xy, poses) -> np.ndarray:
+        """A full ring's readings (as the `readings` output) from `base_xy`, the
+        obstacles at `poses` ((R, p) each, in order): the scan before the start,
+        its noise seeded by the seed alone."""
+        shapes = [(prim, R, p) for prim, (R, p) in zip(self._prims, poses, strict=True)
+                  if prim is not None]
+        index = [i for i, prim in enumerate(self._prims) if prim is not None]
+        noise = np.random.default_rng((self._seed,)).standard_normal(SENSORS)
+        out = np.concatenate([np.full(SENSORS, np.inf), np.full(SENSORS, -1.0),
+                              np.full(SENSORS, base_xy[0]), np.full(SENSORS, base_xy[1])])
+        for i in range(SENSORS):
+            r, which = (math.inf, -1) if not shapes else reading(
+                shapes, base_xy, self._bearings[i], float(noise[i]), self._cones[i])
+            out[i], out[SENSORS + i] = r, (-1 if which < 0 else index[which])
+        return out
+
     def _shapes(self, context, base_xy, fired):
         """The obstacles that could be in the fired cones: (Primitive, R, p, index)."""
         query = self._query.Eval(context)

@@ -55,17 +55,19 @@ class VoxelMap:
                         np.concatenate([self.points, points[first[new]]]), seen)
 
     def carved(self, apex, bearing: float, half_angle: float,
-               free_range: float, from_range: float = 0.0) -> VoxelMap:
+               free_range: float, from_range: float = 0.0,
+               elevation: float | None = None) -> VoxelMap:
         """The map without its points inside the cone from `apex` about the
-        horizontal `bearing` (half angle `half_angle`, in azimuth and elevation),
-        from `from_range` to `free_range` less a cell."""
+        horizontal `bearing` (half angle `half_angle` in azimuth, `elevation`, or
+        the same, in elevation), from `from_range` to `free_range` less a cell."""
         if not len(self.keys):
             return self
         v = self.points - np.asarray(apex)
         rho = np.hypot(v[:, 0], v[:, 1])
         az = (np.arctan2(v[:, 1], v[:, 0]) - bearing + math.pi) % (2 * math.pi) - math.pi
         el = np.arctan2(v[:, 2], rho)
-        inside = ((np.abs(az) <= half_angle) & (np.abs(el) <= half_angle)
+        el_half = half_angle if elevation is None else elevation
+        inside = ((np.abs(az) <= half_angle) & (np.abs(el) <= el_half)
                   & (np.hypot(rho, v[:, 2]) < free_range - VOXEL)
                   & (np.hypot(rho, v[:, 2]) >= from_range))
         if not inside.any():

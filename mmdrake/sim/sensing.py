@@ -42,9 +42,14 @@ def add_sensing(w, profile: RepulsionProfile):
         for gid, name in world.obstacle_names.items()}
     camera = add_wrist_camera(w.builder, world.scene_graph, world.plant, w.robot, keep)
     w.systems["wrist_camera"] = camera
+    # The robot scans once before it moves: the obstacles where they start.
+    poses = [inspector.GetPoseInFrame(gid) for gid in obstacle_ids]
+    scan = ring.scan((s.start.base_x, s.start.base_y),
+                     [(X.rotation().matrix(), X.translation()) for X in poses])
     w.add(ObstacleMap(
         w.robot, world.robot_geometries, inspector, obstacle_ids,
-        influence=profile.influence, period=s.control_period), "obstacle_map",
+        influence=profile.influence, period=s.control_period, start_scan=scan),
+        "obstacle_map",
         sonar=ring.GetOutputPort("readings"), query=w.query,
         truth_proximity=truth.GetOutputPort("proximity"),
         camera_depth=camera.depth_image_32F_output_port(),
