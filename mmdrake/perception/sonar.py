@@ -24,7 +24,7 @@ from mmdrake.core.robot import RobotModel
 from mmdrake.perception.raycast import cast, primitive
 
 SENSORS = 24  # (count): one every 15 deg
-SONAR_HEIGHT = 0.30  # m: the transducers' height above the floor
+SONAR_HEIGHT = 0.45  # m: the transducers' height, the base's upper part (its top: 0.61)
 MOUNT_RADIUS = 0.343  # m: on the base's side (its collision cylinder's radius)
 BEAM_WIDTH = math.radians(26.0)  # rad: the cone's full angle
 MIN_RANGE, MAX_RANGE = 0.15, 10.0  # m: the readings a sensor gives
