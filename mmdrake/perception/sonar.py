@@ -62,20 +62,34 @@ def origin(base_xy, bearing: float) -> np.ndarray:
                      base_xy[1] + MOUNT_RADIUS * math.sin(bearing), SONAR_HEIGHT])
 
 
+def readings(shapes, base_xy, bearing_list, rng_normals, cones=None) -> list:
+    """(range or inf, index of the shape echoing or -1) of each sensor at
+    `bearing_list`, their rays cast together (`cones`: their `_cone`s, when
+    computed before)."""
+    cones = [_cone(b) for b in bearing_list] if cones is None else cones
+    origins = np.concatenate([np.broadcast_to(origin(base_xy, b), c.shape)
+                              for b, c in zip(bearing_list, cones, strict=True)])
+    t_all, cosine_all, which_all = cast(shapes, origins, np.concatenate(cones))
+    out, start = [], 0
+    for c, noise in zip(cones, rng_normals, strict=True):
+        t = t_all[start:start + len(c)]
+        echo = np.isfinite(t) & (cosine_all[start:start + len(c)]
+                                 >= math.cos(CRITICAL_INCIDENCE))
+        which = which_all[start:start + len(c)]
+        start += len(c)
+        if not echo.any():
+            out.append((math.inf, -1))
+            continue
+        k = int(np.argmin(np.where(echo, t, np.inf)))
+        r = float(t[k]) + noise * (NOISE_SIGMA + NOISE_PER_M * float(t[k]))
+        out.append((r, int(which[k])) if MIN_RANGE <= r <= MAX_RANGE else (math.inf, -1))
+    return out
+
+
 def reading(shapes, base_xy, bearing: float, rng_normal: float, directions=None):
-    """(range or inf, index of the shape echoing or -1) of one sensor
-    (`directions`: its `_cone`, when computed before)."""
-    directions = _cone(bearing) if directions is None else directions
-    o = np.broadcast_to(origin(base_xy, bearing), directions.shape)
-    t, cosine, which = cast(shapes, o, directions)
-    echo = np.isfinite(t) & (cosine >= math.cos(CRITICAL_INCIDENCE))
-    if not echo.any():
-        return math.inf, -1
-    k = int(np.argmin(np.where(echo, t, np.inf)))
-    r = float(t[k]) + rng_normal * (NOISE_SIGMA + NOISE_PER_M * float(t[k]))
-    if not MIN_RANGE <= r <= MAX_RANGE:
-        return math.inf, -1
-    return r, int(which[k])
+    """`readings` of one sensor."""
+    cones = None if directions is None else [directions]
+    return readings(shapes, base_xy, [bearing], [rng_normal], cones)[0]
 
 
 class SonarRing(LeafSystem):
@@ -124,9 +138,9 @@ class SonarRing(LeafSystem):
         noise = np.random.default_rng((self._seed,)).standard_normal(SENSORS)
         out = np.concatenate([np.full(SENSORS, np.inf), np.full(SENSORS, -1.0),
                               np.full(SENSORS, base_xy[0]), np.full(SENSORS, base_xy[1])])
-        for i in range(SENSORS):
-            r, which = (math.inf, -1) if not shapes else reading(
-                shapes, base_xy, self._bearings[i], float(noise[i]), self._cones[i])
+        found = [(math.inf, -1)] * SENSORS if not shapes else readings(
+            shapes, base_xy, list(self._bearings), noise.tolist(), self._cones)
+        for i, (r, which) in enumerate(found):
             out[i], out[SENSORS + i] = r, (-1 if which < 0 else index[which])
         return out
 
@@ -161,10 +175,10 @@ class SonarRing(LeafSystem):
         posed = self._shapes(context, base_xy, fired)
         shapes = [(prim, R, p) for prim, R, p, _ in posed]
         noise = np.random.default_rng((self._seed, k)).standard_normal(len(fired))
-        for j, sensor in enumerate(fired):
-            r, which = (math.inf, -1) if not shapes else reading(
-                shapes, base_xy, self._bearings[sensor], float(noise[j]),
-                self._cones[sensor])
+        found = [(math.inf, -1)] * len(fired) if not shapes else readings(
+            shapes, base_xy, [self._bearings[i] for i in fired], noise.tolist(),
+            [self._cones[i] for i in fired])
+        for sensor, (r, which) in zip(fired, found, strict=True):
             state[sensor] = r
             state[SENSORS + sensor] = -1 if which < 0 else posed[which][3]
             state[2 * SENSORS + sensor] = base_xy[0]
