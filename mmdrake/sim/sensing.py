@@ -1,0 +1,108 @@
+"""Sensed mode's systems in the diagram (`perception: {source: sensors}`, issue 21).
+
+The sonar ring and the wrist camera feed the obstacle map (mmdrake.perception);
+the avoid schema reads its pairs from the map (`sensed_proximity`) and every
+system reading the avoid schema's `proximity` (circulation, sliding, the velocity
+damper) sees the map's pairs. A second avoid system, not a schema, keeps the
+ground-truth pairs for the run monitor, which judges the run on the truth.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from pydrake.geometry import Role
+
+from mmdrake.core.avoid_static_obstacle import AvoidStaticObstacles, RepulsionProfile
+from mmdrake.perception.map_navigator import MapNavigator
+from mmdrake.perception.obstacle_map import REGION_NAMES, ObstacleMap
+from mmdrake.perception.sonar import SonarRing
+from mmdrake.perception.wrist_camera import add_wrist_camera
+from mmdrake.pilot.navigator import route_navigator
+from mmdrake.pilot.state import PilotEvent
+from mmdrake.sim import config as sc
+
+TRUTH = "truth_proximity"  # the system giving the monitor its ground-truth pairs
+
+
+def add_sensing(w, profile: RepulsionProfile):
+    """Adds the sensors, the map and the ground-truth pairs to Wiring `w`;
+    returns the map's names of sensed regions, the avoid schema's `obstacle_names`."""
+    s, world = w.s, w.world
+    inspector = world.scene_graph.model_inspector()
+    obstacle_ids = list(world.obstacle_names)
+    truth = w.add(AvoidStaticObstacles(
+        w.robot, world.robot_geometries, world.obstacle_names, profile=profile),
+        TRUTH, query=w.query, position=w.position)
+    ring = w.add(SonarRing(
+        w.robot, [(gid, inspector.GetShape(gid)) for gid in obstacle_ids],
+        period=s.control_period, seed=s.seed), "sonar_ring",
+        position=w.position, query=w.query)
+    keep = {inspector.GetGeometryIdByName(
+        inspector.GetFrameId(gid), Role.kPerception, f"{name}_visual")
+        for gid, name in world.obstacle_names.items()}
+    camera = add_wrist_camera(w.builder, world.scene_graph, world.plant, w.robot, keep)
+    w.systems["wrist_camera"] = camera
+    # The robot scans once before it moves: the obstacles where they start.
+    poses = [inspector.GetPoseInFrame(gid) for gid in obstacle_ids]
+    scan = ring.scan((s.start.base_x, s.start.base_y),
+                     [(X.rotation().matrix(), X.translation()) for X in poses])
+    w.add(ObstacleMap(
+        w.robot, world.robot_geometries, inspector, obstacle_ids,
+        influence=profile.influence, period=s.control_period, start_scan=scan),
+        "obstacle_map",
+        sonar=ring.GetOutputPort("readings"), query=w.query,
+        truth_proximity=truth.GetOutputPort("proximity"),
+        camera_depth=camera.depth_image_32F_output_port(),
+        camera_pose=camera.body_pose_in_world_output_port())
+    return dict(REGION_NAMES)
+
+
+def connect_sensed(w):
+    """The avoid schema's pairs from the map."""
+    w.builder.Connect(w.out("obstacle_map", "proximity"),
+                      w.systems["avoid_static_obstacle"].GetInputPort("sensed_proximity"))
+
+
+def monitor_proximity(w):
+    """The pairs the run monitor reads: the ground truth's."""
+    name = TRUTH if TRUTH in w.systems else "avoid_static_obstacle"
+    return w.out(name, "proximity")
+
+
+def navigator(w, known, room: float, waist: float):
+    """The pilot's navigator factory: on the scenario's obstacles, or in sensed
+    mode on the map (`map_navigator`)."""
+    s = w.s
+    if not w.sensed:
+        return lambda: route_navigator(known, room, s.goal, waist)
+    obstacle_map = w.systems["obstacle_map"]
+    return lambda: MapNavigator(lambda: (obstacle_map.latest, obstacle_map.updates),
+                                room, s.goal, waist)
+
+
+def known_before_start(w):
+    """The obstacles the pilot plans on before the start, and its configuration:
+    in sensed mode none, and no timed motion (the base follows the schemas, which
+    read the map); otherwise the scenario's."""
+    if not w.sensed:
+        return sc.static_obstacles(w.s), w.s.pilot  # a moving one blocks no plan
+    w.pilot_events.append(PilotEvent(
+        0.0, "sensed", "the obstacles are only sensed: no timed motion planned, the "
+        "base follows the schemas, which read the obstacle map"))
+    return [], dataclasses.replace(w.s.pilot, plan_first=False)
+
+
+def perception_report(built, report: dict) -> dict:
+    """The sensed run's part of the report: the map's size, the obstacles some
+    sensor returned and those none did, and `failure_cause` `unsensed_obstacle`
+    when the run failed (not reached, or a contact) at an obstacle never sensed."""
+    m = built.systems["obstacle_map"].latest
+    names = [ob.name for ob in built.scenario.obstacles]
+    unsensed = [n for i, n in enumerate(names) if i not in m.seen]
+    closest = (report.get("min_clearance_between") or [None, None])[1]
+    failed = report["status"] != "reached" or (report["min_clearance"] or 1.0) < 0
+    cause = "unsensed_obstacle" if failed and closest in unsensed else None
+    return {"source": "sensors", "map_points": len(m),
+            "sensed_obstacles": [n for n in names if n not in unsensed],
+            "unsensed_obstacles": unsensed, "failure_cause": cause}
