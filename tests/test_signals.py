@@ -224,21 +224,27 @@ _SLOW_FIGURE = textwrap.dedent("""
 """)
 
 
-@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
-@pytest.mark.parametrize("fresh", [False, True], ids=["over-previous", "new-folder"])
-def test_a_signal_while_writing_the_outputs(signum, fresh, tmp_path):
-    out = tmp_path / "out" / "run"
+def _signal_at_marker(tmp_path, signum, fresh, out, argv, code):
+    """Runs `argv` (with `--out out`) under `code`, which touches a marker at the
+    moment to interrupt; signals then and checks what is left in `out`."""
     before = None
     if not fresh:
         out.parent.mkdir()
         before = _previous_outputs(out)
-    marker = tmp_path / "writing"
-    proc = _start([str(marker), "run", str(FIG4), "--out", str(out), "--duration", "1",
-                   "--no-html", "--no-svg"], tmp_path, code=_SLOW_FIGURE)
+    marker = tmp_path / "marker"
+    proc = _start([str(marker), *argv, "--out", str(out)], tmp_path, code=code)
     rc, err = _interrupt(proc, signum, 0.0, ready=marker.exists)
     _check(rc, err, signum, out, before)
     if fresh:
         assert not out.parent.exists()
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize("fresh", [False, True], ids=["over-previous", "new-folder"])
+def test_a_signal_while_writing_the_outputs(signum, fresh, tmp_path):
+    _signal_at_marker(tmp_path, signum, fresh, tmp_path / "out" / "run",
+                      ["run", str(FIG4), "--duration", "1", "--no-html", "--no-svg"],
+                      _SLOW_FIGURE)
 
 
 _SLOW_BENCH = textwrap.dedent("""
@@ -258,18 +264,8 @@ _SLOW_BENCH = textwrap.dedent("""
 @pytest.mark.parametrize("fresh", [False, True], ids=["over-previous", "new-folder"])
 def test_a_signal_during_the_bench(signum, fresh, tmp_path):
     """`mmdrake bench` makes its --out only to write the report in it."""
-    out = tmp_path / "out" / "bench"
-    before = None
-    if not fresh:
-        out.parent.mkdir()
-        before = _previous_outputs(out)
-    marker = tmp_path / "benching"
-    proc = _start([str(marker), "bench", "--only", "step", "speed", "--out", str(out)],
-                  tmp_path, code=_SLOW_BENCH)
-    rc, err = _interrupt(proc, signum, 0.0, ready=marker.exists)
-    _check(rc, err, signum, out, before)
-    if fresh:
-        assert not out.parent.exists()
+    _signal_at_marker(tmp_path, signum, fresh, tmp_path / "out" / "bench",
+                      ["bench", "--only", "step", "speed"], _SLOW_BENCH)
 
 
 def test_a_signal_during_the_renames_waits_until_the_whole_set_is_in_place(
