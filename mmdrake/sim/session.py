@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import gc
 import importlib.metadata
 import math
 import time
@@ -55,17 +56,24 @@ def simulate(built: MobileManipulatorDiagram, *,
         return EventStatus.Succeeded()
 
     simulator.set_monitor(check)
-    wall = time.perf_counter()
-    simulator.Initialize()
-    advance = _timed_advance(simulator, s.control_period, s.duration) if time_steps \
-        else simulator.AdvanceTo
-    t = 0.0
-    while monitor.status is None and t < s.duration:
-        t = min(s.duration, t + chunk)
-        advance(t)
-        if progress is not None:
-            progress(simulator.get_context().get_time(), s.duration)
-    wall = time.perf_counter() - wall
+    # The objects that exist now (the diagram, the pilot's maps) are moved out of
+    # the cyclic collector's reach while the loop runs: a full collection would
+    # otherwise scan them all inside one control step, past its deadline.
+    gc.freeze()
+    try:
+        wall = time.perf_counter()
+        simulator.Initialize()
+        advance = _timed_advance(simulator, s.control_period, s.duration) \
+            if time_steps else simulator.AdvanceTo
+        t = 0.0
+        while monitor.status is None and t < s.duration:
+            t = min(s.duration, t + chunk)
+            advance(t)
+            if progress is not None:
+                progress(simulator.get_context().get_time(), s.duration)
+        wall = time.perf_counter() - wall
+    finally:
+        gc.unfreeze()
     status = monitor.status or "timeout"
     traj = monitor.trajectory()
     if s.dynamics.enabled:  # the plant's per-step log (mmdrake.sim.dynamics)
