@@ -137,6 +137,13 @@ class BaseMap:
         ni, nj = self._last
         return (0 if i < 0 else ni if i > ni else i), (0 if j < 0 else nj if j > nj else j)
 
+    def indices(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """`index` of many points at once (the same cells)."""
+        i = np.trunc((x - self.lo) / self.cell).astype(int) - self.offset[0]
+        j = np.trunc((y - self.lo) / self.cell).astype(int) - self.offset[1]
+        ni, nj = self._last
+        return np.clip(i, 0, ni), np.clip(j, 0, nj)
+
     def point(self, i: int, j: int) -> np.ndarray:
         return np.array([self.axis[i], self.axis_y[j]])
 
@@ -295,14 +302,14 @@ class Navigator:
         return float(self.cost[self.map.index(x, y)])
 
     def _visible(self, a: np.ndarray, b: np.ndarray, margin: float) -> bool:
-        """Whether the base goes from a to b in a straight line with `margin` (m)."""
+        """Whether the base goes from a to b in a straight line with `margin` (m):
+        every sample half a cell apart on the line, in the cell `BaseMap.index`
+        gives, keeps more than `margin`."""
         n = max(2, int(np.linalg.norm(b - a) / (0.5 * self.map.cell)))
-        clearance = self.map.clearance
-        for s in np.linspace(0.0, 1.0, n):
-            p = a + s * (b - a)
-            if not clearance[self.map.index(p[0], p[1])] > margin:
-                return False
-        return True
+        s = np.linspace(0.0, 1.0, n)[:, None]
+        p = a + s * (b - a)
+        i, j = self.map.indices(p[:, 0], p[:, 1])
+        return bool((self.map.clearance[i, j] > margin).all())
 
     def waypoint(self, x: float, y: float, lookahead: float = 1.0) -> np.ndarray | None:
         """The farthest point down the cost-to-go, within `lookahead` (m) of the
