@@ -112,6 +112,23 @@ def test_a_context_clones_mid_run_and_steps_on_the_same():
     assert np.linalg.norm(got - halfway) > 0.1  # the robot moved on
 
 
+def test_the_monitor_ends_the_run_at_the_step_that_decides_it():
+    """The run monitor's own event stops the simulator (no Python callback at the
+    simulator's other steps): a plain AdvanceTo far past the goal returns at the
+    control step where the goal is reached, that step logged last."""
+    s = scenes.make_scene(0, 1, "spheres", {"pilot": {"enabled": False}})
+    built = build_diagram(s)
+    built.monitor.reset()
+    simulator = Simulator(built.diagram)
+    simulator.Initialize()
+    status = simulator.AdvanceTo(s.duration)
+    assert built.monitor.status == "reached"
+    assert status.reason().name == "kReachedTerminationCondition"
+    assert simulator.get_context().get_time() == built.monitor.status_time
+    assert built.monitor.rows["t"][-1] == built.monitor.status_time
+    assert built.monitor.status_time < s.duration / 2
+
+
 def test_pseudo_wrenches_of_takes_arrays_as_they_are():
     body = np.array([2], dtype=np.int64)
     rows = np.zeros((1, 3))

@@ -14,7 +14,7 @@ import math
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import EventStatus, LeafSystem
 
 from mmdrake.core.avoid_static_obstacle import Proximity
 from mmdrake.core.robot import DRIVE_SPEED_LIMIT, RATES, RobotModel
@@ -51,7 +51,8 @@ class RunMonitor(LeafSystem):
     `tip_position` (3), `goal_distance` (1),
     `proximity` (the avoid schema's in-range pairs) and `query` (QueryObject). It
     publishes every control period, at the same instants as the integrator's update,
-    so row k holds q_k and the rates commanded from it.
+    so row k holds q_k and the rates commanded from it. The step that decides the
+    run's status ends the simulation (its event returns ReachedTermination).
 
     Clearance is the smallest signed distance between any robot geometry and any
     obstacle. Below the influence threshold it is exact at every step (the avoid
@@ -229,8 +230,16 @@ class RunMonitor(LeafSystem):
         if self._moving:
             self._moving_contacts(context, rates)
         self._step += 1
+        if self.status is None:
+            self._decide(context, t, distance)
         if self.status is not None:
-            return
+            return EventStatus.ReachedTermination(self, self.status)
+        return EventStatus.Succeeded()
+
+    def _decide(self, context, t: float, distance: float):
+        """Sets the run's status once the goal is reached or progress stops (the
+        simulator then stops at this step)."""
+        p = self._ports
         if distance <= self._tolerance:
             self.status, self.status_time = "reached", t
         elif self._pilot:

@@ -11,7 +11,6 @@ from collections.abc import Callable
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import EventStatus
 
 from mmdrake.core.robot import DRIVE_SPEED_LIMIT, RATES
 from mmdrake.sim import config as sc
@@ -48,14 +47,9 @@ def simulate(built: MobileManipulatorDiagram, *,
     s = built.scenario
     monitor = built.monitor
     monitor.reset()
+    # The monitor ends the run from its own event (RunMonitor), so nothing written in
+    # Python runs at the simulator's other steps (the dynamic plant's).
     simulator = Simulator(built.diagram)
-
-    def check(root_context):
-        if monitor.status is not None:
-            return EventStatus.ReachedTermination(built.diagram, monitor.status)
-        return EventStatus.Succeeded()
-
-    simulator.set_monitor(check)
     # The objects that exist now (the diagram, the pilot's maps) are moved out of
     # the cyclic collector's reach while the loop runs: a full collection would
     # otherwise scan them all inside one control step, past its deadline.
