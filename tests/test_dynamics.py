@@ -14,7 +14,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from mmdrake.core.robot import RATES, make_robot_plant
-from mmdrake.pilot.damping_choice import HEAVY_PAYLOAD, choose_damping
+from mmdrake.pilot.damping_choice import HEAVY_PAYLOAD, choose_damping, fast_damping
 from mmdrake.sim import config as sc
 from mmdrake.sim.builder import build_diagram
 from mmdrake.sim.dynamics import GRAVITY, DynamicRobot
@@ -206,6 +206,27 @@ def test_the_pilot_picks_late_preshaping_damping_for_a_heavy_payload():
     context = built.diagram.CreateDefaultContext()
     events = built.pilot.events(built.pilot.GetMyContextFromRoot(context))
     assert events[0].action == "damping" and "1 kg payload is heavy" in events[0].reason
+
+
+def test_late_preshaping_spends_less_shoulder_effort_on_the_pilot_run():
+    """With 1 kg in dynamic mode the pilot's late-preshaping choice reaches
+    pilot_timed without an escape, in no more time and with less integrated
+    shoulder effort than its fast damping given explicitly (paper 4.4: no
+    Frankenstein walk when lifting a heavy object)."""
+    s = load_scenario(ROOT / "scenarios" / "pilot_timed.yaml")
+    s.dynamics.enabled, s.dynamics.payload = True, 1.0
+    fast = copy.deepcopy(s)
+    fast.controller.damping = sc.DampingConfig(**{
+        name: sc.DampingFunction(f.distances.tolist() if f.values.size > 1 else [],
+                                 f.values.tolist())
+        for name, f in fast_damping().items()})
+    late, quick = run_scenario(s), run_scenario(fast)
+    assert late.status == quick.status == "reached"
+    assert [e["action"] for e in late.report["pilot_events"]] == [
+        "damping", "route", "route done"]
+    assert late.report["time_to_goal"] <= quick.report["time_to_goal"]
+    effort = [r.report["dynamics"]["integrated_effort"]["shoulder"] for r in (late, quick)]
+    assert effort[0] < 0.8 * effort[1]
 
 
 def test_a_dynamic_run_is_deterministic():

@@ -35,10 +35,13 @@ HEAVY_PAYLOAD = 0.5  # kg
 
 def late_preshaping_damping() -> dict[str, PiecewiseLinear]:
     """Damping for a heavy payload (figure 2's kind, paper 4.4): the base as in
-    `fast_damping`; the arm joints 6.0 beyond 1.5 m from the goal, falling to 0.3
-    within 0.5 m. Far from the goal the arm barely moves, holding the load close
-    over the base; it preshapes in the last half metre, as the base arrives."""
-    arm = PiecewiseLinear([0.5, 1.5], [0.3, 6.0])
+    `fast_damping`; the arm joints 6.0 beyond 1.8 m from the goal, falling to 0.3
+    within 1.2 m. Far from the goal the arm barely moves, holding the load close
+    over the base; it preshapes as the base arrives. The arm is fully free a little
+    beyond its reach: where the base stops (the timed motion ends with the goal
+    within the arm's reach) the arm is as quick as with `fast_damping`, so it does
+    not creep toward the goal too slowly for the pilot's progress check."""
+    arm = PiecewiseLinear([1.2, 1.8], [0.3, 6.0])
     return {"steer": PiecewiseLinear([], [0.5]), "drive": PiecewiseLinear([], [0.4]),
             "waist": arm, "shoulder": arm, "elbow": arm, "wrist_tilt": arm,
             "wrist_twist": arm}
@@ -55,7 +58,7 @@ def choose_damping(given: dict[str, PiecewiseLinear] | None, payload: float = 0.
         return late_preshaping_damping(), (
             f"late-preshaping damping (figure 2's kind): a {payload:g} kg payload is "
             f"heavy (from {HEAVY_PAYLOAD:g} kg), so the arm stays in over the base "
-            f"and reaches out only within 0.5 m of the goal, not stretched out while "
+            f"and reaches out only within 1.2 m of the goal, not stretched out while "
             f"the base travels (paper 4.4)")
     return fast_damping(), ("fast damping: the drive at its top speed, the arm "
                             "reaching out as the base nears the goal")
