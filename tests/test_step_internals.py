@@ -12,6 +12,7 @@ from mmdrake.core.optional_input import optional_inputs
 from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches
 from mmdrake.core.robot import make_robot_plant
 from mmdrake.sim.builder import build_diagram
+from mmdrake.sim.session import simulate
 from mmdrake.tools import scenes
 
 
@@ -127,6 +128,26 @@ def test_the_monitor_ends_the_run_at_the_step_that_decides_it():
     assert simulator.get_context().get_time() == built.monitor.status_time
     assert built.monitor.rows["t"][-1] == built.monitor.status_time
     assert built.monitor.status_time < s.duration / 2
+
+
+def test_release_frees_a_run_diagram():
+    """A simulated diagram (the plant, SceneGraph, the pilot's systems, the dynamic
+    plant's inner diagram) is freed once released; without it pydrake keeps it."""
+    import gc
+    import weakref
+
+    for overrides in ({}, {"dynamics": {"enabled": True}, "duration": 0.3}):
+        kept = []
+        for release in (False, True):
+            built = build_diagram(scenes.make_scene(2, 3, "spheres", overrides))
+            simulate(built)
+            alive = weakref.ref(built.diagram), weakref.ref(built.plant)
+            if release:
+                built.release()
+            del built
+            gc.collect()
+            kept.append([ref() is not None for ref in alive])
+        assert kept == [[True, True], [False, False]]
 
 
 def test_pseudo_wrenches_of_takes_arrays_as_they_are():

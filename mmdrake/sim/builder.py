@@ -78,6 +78,27 @@ class MobileManipulatorDiagram:
     def start_positions(self) -> np.ndarray:
         return self.robot.positions_from_dict(dataclasses.asdict(self.scenario.start))
 
+    def release(self):
+        """Frees the diagram (its plant, SceneGraph and contexts) once nothing more
+        is read from it; the handles are unusable after.
+
+        pydrake 1.51 keeps a diagram that holds Python systems alive forever
+        (RobotLocomotion/drake#22515): each Python system is owned from C++ and
+        reaches its diagram through its attributes. Dropping every subsystem's
+        attributes breaks the loop, so a process that runs many scenarios (the
+        benchmark's suite) keeps only the systems' small remains, not every plant,
+        SceneGraph and log."""
+        pending = [self.diagram]
+        while pending:
+            system = pending.pop()
+            if isinstance(system, Diagram):
+                pending.extend(system.GetSystems())
+            attributes = getattr(system, "__dict__", None)
+            if attributes is not None:
+                attributes.clear()
+        self.systems.clear()
+        self.schemas.clear()
+
 
 def build_diagram(scenario: sc.Scenario, *, meshcat: Meshcat | None = None,
                   extra_schemas: Sequence[SchemaFactory] = (),

@@ -60,6 +60,7 @@ def _simulate_once(path: Path, record: bool, dynamic: bool = False) -> dict:
     out["status"] = result.status
     out["simulated_s"] = result.report["simulated_time"]
     out["steps"] = result.report["steps"]
+    built.release()
     return out
 
 

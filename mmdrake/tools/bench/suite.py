@@ -172,6 +172,7 @@ def run_scene(task: SceneTask) -> dict:
         out.update(_error_fields(e, t0))
         return out
     out.update(_run_fields(result, scenario, out, t0))
+    result.built.release()
     return out
 
 
