@@ -17,7 +17,7 @@ def time_plots(result):
     t, rates = traj["t"], traj["rates"]
     dynamic = "plant_log" in traj
     fig, axs = plt.subplots(5 if dynamic else 4, 1, figsize=figure_size("time_plots"),
-                            dpi=DPI, sharex=True)
+                            dpi=DPI, sharex=True, layout="constrained")
     i_drive = RATES.index("drive")
     i_steer = RATES.index("steer")
     ax = axs[0]
@@ -76,7 +76,7 @@ def time_plots(result):
         ax.grid(True, color="0.9", lw=0.6)
         if len(t):
             ax.set_xlim(t[0], t[-1])
-    fig.tight_layout()
+    fig.align_ylabels(axs)
     return fig
 
 
