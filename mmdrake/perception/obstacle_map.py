@@ -32,7 +32,7 @@ from pydrake.systems.sensors import ImageDepth32F
 from mmdrake.core.avoid_static_obstacle import Proximity
 from mmdrake.core.optional_input import OptionalInput
 from mmdrake.core.robot import RobotModel
-from mmdrake.perception import sonar
+from mmdrake.perception import heading_camera, sonar
 from mmdrake.perception.point_distance import shape_params, signed_distances
 from mmdrake.perception.voxel_map import VOXEL, VoxelMap, cap
 from mmdrake.perception.wrist_camera import CAMERA_PERIOD, DepthProjection
@@ -50,6 +50,10 @@ MISS_CLEAR = (0.3, 2.0)  # m: no echo clears the beam between these (not its bli
 CLEAR_ELEVATION = math.radians(6.5)
 MAP_RANGE = 3.0  # m: farther sonar echoes only carve the map (they put no points in)
 SONAR_Z_RANGE = (0.02, 0.65)  # m: the heights of a sonar echo's points (the base's)
+# m: the velocity damper's clearance from the map's points (its OBSTACLE_MARGIN in
+# truth mode): the map keeps one point a cell, and a surface between two cells'
+# points lies up to about half a cell nearer than either
+DAMPER_MARGIN = VOXEL / 2
 SEEN_TOLERANCE = 0.03  # m: a camera point this near an obstacle's surface has seen it
 SEEN_SAMPLES = 300  # (count): an image's new points checked for the obstacles seen, at most
 
@@ -110,6 +114,10 @@ class ObstacleMap(LeafSystem):
         - truth_proximity
         - camera_depth (optional)
         - camera_pose (optional)
+        - heading_depth (optional)
+        - heading_pose (optional)
+        - astern_depth (optional)
+        - astern_pose (optional)
         output_ports:
         - proximity
         - map
@@ -118,7 +126,8 @@ class ObstacleMap(LeafSystem):
     robot's geometry only, and the camera's pose); `truth_proximity`: the
     ground-truth Proximity, of which only the robot's self pairs are used;
     `camera_depth` (ImageDepth32F) and `camera_pose` (RigidTransform, the depth
-    camera's pose in the world): the wrist camera. `map`: the VoxelMap.
+    camera's pose in the world): the wrist camera; `heading_*` and `astern_*`:
+    the heading cameras' (`heading_camera`). `map`: the VoxelMap.
     """
 
     def __init__(self, robot: RobotModel, robot_geometries: dict, inspector,
@@ -134,16 +143,19 @@ class ObstacleMap(LeafSystem):
                                  for gid in robot_geometries])
         self._obstacle_index = {gid.get_value(): i for i, gid in enumerate(obstacle_ids)}
         self._bearings = sonar.bearings()
-        self._projection = DepthProjection()
+        cameras = [("camera", DepthProjection())] + [
+            (name, DepthProjection(heading_camera.camera_info()))
+            for name in heading_camera.NAMES]
         self._sonar = self.DeclareVectorInputPort("sonar", 4 * sonar.SENSORS)
         self._query = self.DeclareAbstractInputPort("query",
                                                     AbstractValue.Make(QueryObject()))
         self._truth = self.DeclareAbstractInputPort("truth_proximity",
                                                     AbstractValue.Make(Proximity()))
-        self._depth = OptionalInput(self.DeclareAbstractInputPort(
-            "camera_depth", AbstractValue.Make(ImageDepth32F())))
-        self._pose = OptionalInput(self.DeclareAbstractInputPort(
-            "camera_pose", AbstractValue.Make(RigidTransform())))
+        self._cameras = [(OptionalInput(self.DeclareAbstractInputPort(
+            f"{name}_depth", AbstractValue.Make(ImageDepth32F()))),
+            OptionalInput(self.DeclareAbstractInputPort(
+                f"{name}_pose", AbstractValue.Make(RigidTransform()))), projection)
+            for name, projection in cameras]
         first = VoxelMap() if start_scan is None else self._add_sonar(
             VoxelMap(), start_scan, range(sonar.SENSORS))
         self.latest, self.updates = first, 0
@@ -162,8 +174,10 @@ class ObstacleMap(LeafSystem):
         m = context.get_abstract_state(self._map).get_value()
         fired = sonar.fired_since(t, self._period, self._every)
         m = self._add_sonar(m, self._sonar.Eval(context), fired)
-        if t > 0 and self._depth.has_value(context):
-            m = self._add_camera(context, m)
+        if t > 0:
+            for camera in self._cameras:
+                if camera[0].has_value(context):
+                    m = self._add_camera(context, m, *camera)
         state.get_mutable_abstract_state(self._map).set_value(m)
         # For the run's report, the pilot's navigator and the recording, as the
         # monitor's log.
@@ -190,10 +204,11 @@ class ObstacleMap(LeafSystem):
             m = m.added(np.concatenate([points, _column(points, apex, r)]), seen)
         return m
 
-    def _add_camera(self, context, m: VoxelMap) -> VoxelMap:
-        depth = self._depth.port.Eval(context)
-        X_WC = self._pose.port.Eval(context)
-        points = self._projection.points(depth.data, X_WC)
+    def _add_camera(self, context, m: VoxelMap, depth_in, pose_in,
+                    projection) -> VoxelMap:
+        depth = depth_in.port.Eval(context)
+        X_WC = pose_in.port.Eval(context)
+        points = projection.points(depth.data, X_WC)
         before = len(m)
         m = m.added(points)
         if len(m) == before or len(m.seen) == len(self._obstacle_index):

@@ -44,6 +44,16 @@ def add_wrist_camera(builder, scene_graph, plant, robot: RobotModel,
                      keep: set) -> RgbdSensor:
     """Adds the renderer and the camera; every geometry outside `keep` (the
     obstacles' ids) loses the perception role. Call before the context is made."""
+    return add_depth_camera(builder, scene_graph, plant, robot, keep, "gripper",
+                            X_GRIPPER_CAMERA, camera_info(), "wrist_camera")
+
+
+def add_depth_camera(builder, scene_graph, plant, robot: RobotModel, keep: set,
+                     body: str, X_BC: RigidTransform, info: CameraInfo,
+                     name: str) -> RgbdSensor:
+    """A depth camera `name` at `X_BC` on the robot's `body` (its +z the view),
+    rendered by the shared VTK renderer; every geometry outside `keep` loses the
+    perception role. Call before the context is made."""
     inspector = scene_graph.model_inspector()
     for gid in inspector.GetAllGeometryIds(Role.kPerception):
         if gid not in keep:
@@ -51,13 +61,12 @@ def add_wrist_camera(builder, scene_graph, plant, robot: RobotModel,
     if not scene_graph.HasRenderer(RENDERER):
         scene_graph.AddRenderer(RENDERER, MakeRenderEngineVtk(RenderEngineVtkParams()))
     clipping = ClippingRange(DEPTH_NEAR / 2, DEPTH_FAR * 2)
-    core = RenderCameraCore(RENDERER, camera_info(), clipping, RigidTransform())
+    core = RenderCameraCore(RENDERER, info, clipping, RigidTransform())
     depth = DepthRenderCamera(core, DepthRange(DEPTH_NEAR, DEPTH_FAR))
-    gripper = plant.GetBodyByName("gripper", robot.instance)
+    frame = plant.GetBodyByName(body, robot.instance)
     sensor = builder.AddSystem(RgbdSensor(
-        plant.GetBodyFrameIdOrThrow(gripper.index()), X_GRIPPER_CAMERA, depth,
-        show_window=False))
-    sensor.set_name("wrist_camera")
+        plant.GetBodyFrameIdOrThrow(frame.index()), X_BC, depth, show_window=False))
+    sensor.set_name(name)
     builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
     return sensor
 

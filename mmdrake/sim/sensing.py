@@ -14,6 +14,7 @@ import dataclasses
 from pydrake.geometry import Role
 
 from mmdrake.core.avoid_static_obstacle import AvoidStaticObstacles, RepulsionProfile
+from mmdrake.perception.heading_camera import add_heading_cameras
 from mmdrake.perception.map_navigator import MapNavigator
 from mmdrake.perception.obstacle_map import REGION_NAMES, ObstacleMap
 from mmdrake.perception.sonar import SonarRing
@@ -43,6 +44,8 @@ def add_sensing(w, profile: RepulsionProfile):
         for gid, name in world.obstacle_names.items()}
     camera = add_wrist_camera(w.builder, world.scene_graph, world.plant, w.robot, keep)
     w.systems["wrist_camera"] = camera
+    heading = add_heading_cameras(w.builder, world.scene_graph, world.plant, w.robot, keep)
+    w.systems.update({sensor.get_name(): sensor for sensor in heading.values()})
     # The robot scans once before it moves: the obstacles where they start.
     poses = [inspector.GetPoseInFrame(gid) for gid in obstacle_ids]
     scan = ring.scan((s.start.base_x, s.start.base_y),
@@ -54,7 +57,11 @@ def add_sensing(w, profile: RepulsionProfile):
         sonar=ring.GetOutputPort("readings"), query=w.query,
         truth_proximity=truth.GetOutputPort("proximity"),
         camera_depth=camera.depth_image_32F_output_port(),
-        camera_pose=camera.body_pose_in_world_output_port())
+        camera_pose=camera.body_pose_in_world_output_port(),
+        **{f"{name}_{port}": getattr(sensor, method)()
+           for name, sensor in heading.items()
+           for port, method in (("depth", "depth_image_32F_output_port"),
+                                ("pose", "body_pose_in_world_output_port"))})
     return dict(REGION_NAMES)
 
 

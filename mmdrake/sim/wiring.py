@@ -33,6 +33,7 @@ from mmdrake.extensions.move_to_configuration import MoveToConfiguration, arm_ta
 from mmdrake.extensions.standoff import Standoff
 from mmdrake.extensions.unwind import Unwind
 from mmdrake.extensions.velocity_damper import OBSTACLE_MARGIN, VelocityDamper
+from mmdrake.perception.obstacle_map import DAMPER_MARGIN as SENSED_MARGIN
 from mmdrake.pilot.commanded_base import CommandedBase
 from mmdrake.pilot.confinement import approach_directions, is_confined
 from mmdrake.pilot.damping_choice import choose_damping
@@ -335,6 +336,7 @@ class Wiring:
             moving = world.moving
             damper = self.add(VelocityDamper(
                 robot, world.robot_geometries, rate=ext.velocity_damper,
+                margin=SENSED_MARGIN if self.sensed else OBSTACLE_MARGIN,
                 moving_index=None if moving is None else moving.index),
                 "velocity_damper", position=self.position, rates=self.rates,
                 proximity=proximity)
