@@ -25,8 +25,8 @@ from pydrake.systems.sensors import CameraInfo, RgbdSensor
 from mmdrake.core.robot import RobotModel
 from mmdrake.perception.wrist_camera import CAMERA_HEIGHT, CAMERA_WIDTH, add_depth_camera
 
-FIELD_OF_VIEW = math.radians(60.0)  # rad: vertical
-PITCH = math.radians(25.0)  # rad: the view's elevation above the horizontal
+FIELD_OF_VIEW = math.radians(90.0)  # rad: vertical (106 deg across)
+PITCH = math.radians(20.0)  # rad: the view's elevation above the horizontal
 MOUNT = (0.32, 0.66)  # m: on the wheels' frame, out from the axis (the base's edge), up
 NAMES = ("heading", "astern")  # the cameras looking along the wheels' +x and -x
 

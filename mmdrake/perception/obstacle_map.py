@@ -50,10 +50,13 @@ MISS_CLEAR = (0.3, 2.0)  # m: no echo clears the beam between these (not its bli
 CLEAR_ELEVATION = math.radians(6.5)
 MAP_RANGE = 3.0  # m: farther sonar echoes only carve the map (they put no points in)
 SONAR_Z_RANGE = (0.02, 0.65)  # m: the heights of a sonar echo's points (the base's)
-# m: the velocity damper's clearance from the map's points (its OBSTACLE_MARGIN in
-# truth mode): the map keeps one point a cell, and a surface between two cells'
-# points lies up to about half a cell nearer than either
-DAMPER_MARGIN = VOXEL / 2
+# m: the velocity damper's clearance from the map's points (OBSTACLE_MARGIN in truth
+# mode): the map keeps one point a cell, and a surface between two cells' points
+# lies nearer than either; much more holds the base off the sonar's spurious points
+DAMPER_MARGIN = 0.02
+# m: a map point this much nearer a camera than the depth its pixel (and the
+# pixel's neighbours) measured lies in space the camera sees empty: it goes
+CLEAR_TOLERANCE = VOXEL
 SEEN_TOLERANCE = 0.03  # m: a camera point this near an obstacle's surface has seen it
 SEEN_SAMPLES = 300  # (count): an image's new points checked for the obstacles seen, at most
 
@@ -209,6 +212,8 @@ class ObstacleMap(LeafSystem):
         depth = depth_in.port.Eval(context)
         X_WC = pose_in.port.Eval(context)
         points = projection.points(depth.data, X_WC)
+        if len(m):
+            m = m.without(projection.free(m.points, depth.data, X_WC, CLEAR_TOLERANCE))
         before = len(m)
         m = m.added(points)
         if len(m) == before or len(m.seen) == len(self._obstacle_index):

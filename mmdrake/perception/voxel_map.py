@@ -75,6 +75,13 @@ class VoxelMap:
         keep = ~inside
         return VoxelMap(self.keys[keep], self.points[keep], self.seen)
 
+    def without(self, drop: np.ndarray) -> VoxelMap:
+        """The map without the points where `drop` (N booleans) holds."""
+        if not drop.any():
+            return self
+        keep = ~drop
+        return VoxelMap(self.keys[keep], self.points[keep], self.seen)
+
     def near(self, centre, radius: float) -> np.ndarray:
         """The points within `radius` of `centre` (M x 3)."""
         d = self.points - np.asarray(centre)

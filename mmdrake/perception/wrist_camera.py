@@ -76,6 +76,8 @@ class DepthProjection:
 
     def __init__(self, info: CameraInfo | None = None, stride: int = 1):
         info = info or camera_info()
+        self._intrinsics = (info.focal_x(), info.focal_y(), info.center_x(),
+                            info.center_y(), info.width(), info.height())
         u, v = np.meshgrid(np.arange(0, info.width(), stride),
                            np.arange(0, info.height(), stride))
         self._u, self._v = u.ravel(), v.ravel()
@@ -89,3 +91,28 @@ class DepthProjection:
         ok = np.isfinite(z) & (z >= DEPTH_NEAR) & (z <= DEPTH_FAR)
         p_C = self._rays[ok] * z[ok, None]
         return p_C @ X_WC.rotation().matrix().T + X_WC.translation()
+
+    def free(self, points: np.ndarray, depth: np.ndarray, X_WC: RigidTransform,
+             tolerance: float) -> np.ndarray:
+        """Which world `points` (N x 3) the image shows empty: in view, and nearer
+        the camera than what its pixel and that pixel's neighbours measured, less
+        `tolerance` (a pixel that returned nothing shows its ray empty up to
+        DEPTH_FAR; one too near, nothing)."""
+        fx, fy, cx, cy, width, height = self._intrinsics
+        image = np.asarray(depth, dtype=float).reshape(depth.shape[0], depth.shape[1])
+        image = np.where(np.isnan(image) | (image < DEPTH_NEAR), 0.0,
+                         np.minimum(image, DEPTH_FAR))
+        padded = np.pad(image, 1, mode="edge")
+        nearest = np.min([padded[i:i + height, j:j + width]
+                          for i in range(3) for j in range(3)], axis=0)
+        p_C = (np.asarray(points) - X_WC.translation()) @ X_WC.rotation().matrix()
+        z = p_C[:, 2]
+        front = z > DEPTH_NEAR
+        u = np.full(len(z), -1, dtype=np.int64)
+        v = np.full(len(z), -1, dtype=np.int64)
+        u[front] = np.floor(fx * p_C[front, 0] / z[front] + cx + 0.5)
+        v[front] = np.floor(fy * p_C[front, 1] / z[front] + cy + 0.5)
+        inside = front & (u >= 0) & (u < width) & (v >= 0) & (v < height)
+        out = np.zeros(len(z), dtype=bool)
+        out[inside] = z[inside] < nearest[v[inside], u[inside]] - tolerance
+        return out
