@@ -192,7 +192,8 @@ def test_a_sensed_scene_is_reached_with_no_contact_and_the_crate_sensed():
 
 def test_truth_mode_has_no_sensors_and_a_bad_source_is_one_line():
     built = build_diagram(_one_box_scenario(source="truth"))
-    assert not {"sonar_ring", "obstacle_map", "wrist_camera", sensing.TRUTH} & set(
+    assert not {"sonar_ring", "obstacle_map", "wrist_camera", "heading_camera",
+                "astern_camera", sensing.TRUTH} & set(
         built.systems)
     with pytest.raises(sc.ScenarioError, match="perception.source"):
         _one_box_scenario(source="radar")
