@@ -3,15 +3,14 @@ where the base drives (ahead and astern) and up (issue 21).
 
 The sonar ring sits at the base's height, and near the robot its cone passes
 under an obstacle floating at the arm's height; the wrist camera sees only
-where the gripper points. A synchro-drive turns its wheels, not its body (the
-body keeps its heading), and the steering shaft's top turns with the wheels
-(where the model's heading indicator sits, on the `wheels` body): a camera
-there looking along the wheels, and one looking back (the drive reverses as
-often as not), see along the base's motion at all times. Tilted up by PITCH,
-each sees
-the space the base, the turret and the arm are about to pass through, from the
-base's top up to above the arm. Drake's RgbdSensor, the wrist camera's VTK
-renderer and self-filter (`wrist_camera.add_depth_camera`).
+where the gripper points. The paper's base (a Denning MRV-2, section 5.1) steers
+its three wheels together and never turns its body: a plate on the body's top
+turned with the steering (where the model's heading indicator sits, on the
+`wheels` body) faces the direction of travel at all times. One camera there
+looks along the wheels and one back (the drive reverses as often as not); tilted
+up by PITCH, each sees the space the base, the turret and the arm are about to
+pass through, from below the base's top to above the arm. Drake's RgbdSensor,
+the wrist camera's VTK renderer and self-filter (`wrist_camera.add_depth_camera`).
 """
 
 from __future__ import annotations

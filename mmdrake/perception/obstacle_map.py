@@ -1,5 +1,5 @@
-"""The obstacle map the schemas read in sensed mode, fed by the sonar ring and the
-wrist camera (issue 21).
+"""The obstacle map the schemas read in sensed mode, fed by the sonar ring, the
+wrist camera and the heading cameras (issue 21).
 
 `ObstacleMap` holds a VoxelMap as state. Every MAP_PERIOD it takes the sonar
 firings since the last: an echo at range r clears the beam's cone up to r (a
@@ -7,7 +7,9 @@ beam that returns at r met nothing before it; no echo clears it over
 MISS_CLEAR) and puts in the cap at r across SECTOR about the beam's axis and
 the beam's height (`voxel_map.cap`; the beam gives no direction within it: the
 echo is put near the axis, and the neighbours' beams, which overlap it, clear
-what is empty); and it puts in the wrist camera's depth points. Its
+what is empty); and for each camera's image it takes out the map points the
+image shows empty (nearer the camera than what their pixel measured, by more
+than CLEAR_TOLERANCE: `DepthProjection.free`) and puts in the image's points. Its
 `proximity` output is the avoid schema's `Proximity` computed from the map
 instead of the obstacles: the signed distances of the map points near the robot
 to the robot's geometries (`point_distance`, SceneGraph's

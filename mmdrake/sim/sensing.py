@@ -1,10 +1,11 @@
 """Sensed mode's systems in the diagram (`perception: {source: sensors}`, issue 21).
 
-The sonar ring and the wrist camera feed the obstacle map (mmdrake.perception);
-the avoid schema reads its pairs from the map (`sensed_proximity`) and every
-system reading the avoid schema's `proximity` (circulation, sliding, the velocity
-damper) sees the map's pairs. A second avoid system, not a schema, keeps the
-ground-truth pairs for the run monitor, which judges the run on the truth.
+The sonar ring, the wrist camera and the heading cameras feed the obstacle map
+(mmdrake.perception); the avoid schema reads its pairs from the map
+(`sensed_proximity`) and every system reading the avoid schema's `proximity`
+(circulation, sliding, the velocity damper) sees the map's pairs. A second avoid
+system, not a schema, keeps the ground-truth pairs for the run monitor, which
+judges the run on the truth.
 """
 
 from __future__ import annotations
