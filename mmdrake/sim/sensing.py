@@ -1,10 +1,11 @@
 """Sensed mode's systems in the diagram (`perception: {source: sensors}`, issue 21).
 
-The sonar ring and the wrist camera feed the obstacle map (mmdrake.perception);
-the avoid schema reads its pairs from the map (`sensed_proximity`) and every
-system reading the avoid schema's `proximity` (circulation, sliding, the velocity
-damper) sees the map's pairs. A second avoid system, not a schema, keeps the
-ground-truth pairs for the run monitor, which judges the run on the truth.
+The sonar ring, the wrist camera and the heading cameras feed the obstacle map
+(mmdrake.perception); the avoid schema reads its pairs from the map
+(`sensed_proximity`) and every system reading the avoid schema's `proximity`
+(circulation, sliding, the velocity damper) sees the map's pairs. A second avoid
+system, not a schema, keeps the ground-truth pairs for the run monitor, which
+judges the run on the truth.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import dataclasses
 from pydrake.geometry import Role
 
 from mmdrake.core.avoid_static_obstacle import AvoidStaticObstacles, RepulsionProfile
+from mmdrake.perception.heading_camera import add_heading_cameras
 from mmdrake.perception.map_navigator import MapNavigator
 from mmdrake.perception.obstacle_map import REGION_NAMES, ObstacleMap
 from mmdrake.perception.sonar import SonarRing
@@ -43,6 +45,8 @@ def add_sensing(w, profile: RepulsionProfile):
         for gid, name in world.obstacle_names.items()}
     camera = add_wrist_camera(w.builder, world.scene_graph, world.plant, w.robot, keep)
     w.systems["wrist_camera"] = camera
+    heading = add_heading_cameras(w.builder, world.scene_graph, world.plant, w.robot, keep)
+    w.systems.update({sensor.get_name(): sensor for sensor in heading.values()})
     # The robot scans once before it moves: the obstacles where they start.
     poses = [inspector.GetPoseInFrame(gid) for gid in obstacle_ids]
     scan = ring.scan((s.start.base_x, s.start.base_y),
@@ -54,7 +58,11 @@ def add_sensing(w, profile: RepulsionProfile):
         sonar=ring.GetOutputPort("readings"), query=w.query,
         truth_proximity=truth.GetOutputPort("proximity"),
         camera_depth=camera.depth_image_32F_output_port(),
-        camera_pose=camera.body_pose_in_world_output_port())
+        camera_pose=camera.body_pose_in_world_output_port(),
+        **{f"{name}_{port}": getattr(sensor, method)()
+           for name, sensor in heading.items()
+           for port, method in (("depth", "depth_image_32F_output_port"),
+                                ("pose", "body_pose_in_world_output_port"))})
     return dict(REGION_NAMES)
 
 
