@@ -18,7 +18,6 @@ from mmdrake.pilot.motion_plan import (
     TIMED_LOW_SLACK,
     TIMED_SLACK,
     TimedMotion,
-    nearest_state,
     timed_slack,
 )
 from mmdrake.pilot.stages import (
@@ -40,6 +39,7 @@ from mmdrake.pilot.stages import (
     step,
 )
 from mmdrake.pilot.state import PilotEvent, PilotState, Plans, Reading, Rules, Stage
+from mmdrake.pilot.tracking import nearest_state
 
 GOAL = (3.0, 0.0, 0.6)
 RULES = Rules(patience=1.5, give_up_after=15.0, plan_first=True, progress=0.01,

@@ -14,8 +14,7 @@ never overestimates. The result is a motion the base can drive exactly: its
 commands, integrated, give its states.
 
 The pilot plans one before the start (`plan_to_reach`) and drives the base along
-it: `nearest_state` finds where the base is on it, `track_command` gives the
-steering rate and drive speed there.
+it (`tracking`).
 """
 
 from __future__ import annotations
@@ -30,9 +29,9 @@ from mmdrake.core.robot import (
     DRIVE_SPEED_LIMIT,
     MIN_CONTACT_FREE_GOAL_HEIGHT,
     STEER_RATE_LIMIT,
-    fold_line_angle,
     horizontal_reach,
 )
+from mmdrake.pilot import carry
 from mmdrake.pilot.navigator import BaseMap, Navigator, base_region, goal_region
 
 TIMED_MARGIN = 0.05  # m: the timed motion's clearance from the obstacles
@@ -51,9 +50,6 @@ HEURISTIC_CELLS = 400  # cells of the heuristic's cost-to-go relaxed per unit of
 MAP_CELLS = 2000  # cells of a window's clearance computed per unit of work
 
 _GRID_DETOUR = 1.0 / math.cos(math.pi / 8)
-_TRACK_STEER_GAIN = 5.0  # 1/s: the wheels onto the timed motion's wheel angle
-_TRACK_OFFSET_GAIN = 2.0  # 1/m: the base back onto the timed motion's line
-_TRACK_WINDOW = 40  # states (2 s): how far on the base is looked for along the motion
 
 
 @dataclasses.dataclass
@@ -65,6 +61,7 @@ class TimedMotion:
     dt: float
     states: np.ndarray
     commands: np.ndarray
+    carried: bool = False  # planned on a carry.CarryMap (the arm tucked under hanging ones)
 
     @property
     def duration(self) -> float:
@@ -299,12 +296,28 @@ def timed_slack(goal_height: float) -> float:
 
 
 def plan_to_reach(obstacles, room_size: float, goal, start, waist_limit: float,
-                  base_target=None) -> ReachPlan:
+                  base_target=None, carried: bool | None = None) -> ReachPlan:
     """The pilot's timed motion from `start` (x, y, wheel angle) to the goal's reach
     on a room of `room_size` (m), with the TIMED_* constants: a search not yet run
     (`ReachPlan.advance`; its `motion` once done). With `base_target` (x, y, radius:
-    a final pose's base) it ends within the radius of (x, y) instead."""
-    return ReachPlan(obstacles, room_size, goal, start, waist_limit, base_target)
+    a final pose's base) it ends within the radius of (x, y) instead. `carried`:
+    on `carry.CarryMap`s (None: as `needs_carry` says, without `base_target`)."""
+    if carried is None:
+        carried = base_target is None and needs_carry(obstacles, room_size, goal, start,
+                                                      waist_limit)
+    return ReachPlan(obstacles, room_size, goal, start, waist_limit, base_target,
+                     carried)
+
+
+def needs_carry(obstacles, room_size: float, goal, start, waist_limit: float) -> bool:
+    """Whether obstacles hang above the base (`carry.hanging`) and, on the whole
+    room's map of the timed motion, leave no way to the goal's reach at its margin
+    (`carry.blocked`): then the timed motion is planned with the arm tucked."""
+    if not carry.hanging(obstacles):
+        return False
+    return carry.blocked(BaseMap(obstacles, 0.0, float(room_size), top=TIMED_HEIGHT),
+                         np.asarray(goal, dtype=float), start, TIMED_MARGIN,
+                         timed_slack(goal[2]), waist_limit)
 
 
 class ReachPlan:
@@ -315,17 +328,18 @@ class ReachPlan:
     the path, not faster), each step that ends nearer than NEAR_CLEARANCE to an
     obstacle NEAR_COST dearer (a greedier search hugs the obstacles, where the
     reactive layer slows the base and the motion stalls). While a window holds no
-    motion and is smaller than the room, its margin doubles. Like MotionSearch,
+    motion and is smaller than the room, its margin doubles. `carried`: the
+    windows are `carry.CarryMap`s (`needs_carry`). Like MotionSearch,
     `advance(budget)` (units of work, MAP_CELLS cells of a window's map one unit)
     returns whether it is done, and `motion` is then the result (or None)."""
 
     def __init__(self, obstacles, room_size: float, goal, start, waist_limit: float,
-                 base_target=None):
+                 base_target=None, carried: bool = False):
         self._obstacles, self._room = obstacles, float(room_size)
         self._target = base_target
         self._goal, self._start = np.asarray(goal, dtype=float), tuple(start)
         self._waist, self._slack = waist_limit, timed_slack(goal[2])
-        self.margin = WINDOW_MARGIN
+        self.margin, self.carried = WINDOW_MARGIN, bool(carried)
         self.expansions, self.windows, self.weighted = 0, 0, False
         self.done, self.motion, self._search, self._map = False, None, None, None
         self._spent = []
@@ -350,9 +364,9 @@ class ReachPlan:
         while not self.done and left > 0:
             if self._search is None:
                 if self._map is None:
-                    self._map = BaseMap(self._obstacles, 0.0, self._room,
-                                        top=TIMED_HEIGHT, window=self._window(),
-                                        deferred=True)
+                    self._map = (carry.CarryMap if self.carried else BaseMap)(
+                        self._obstacles, 0.0, self._room, top=TIMED_HEIGHT,
+                        window=self._window(), deferred=True)
                     self.windows += 1
                 left -= 1
                 if self._map.fill(None if budget is None else MAP_CELLS):
@@ -381,35 +395,7 @@ class ReachPlan:
             self.margin *= 2.0
             self._search = None
         else:
-            self.done, self.motion, self._search = True, search.motion, None
-
-
-def nearest_state(motion: TimedMotion, start: int, x: float, y: float,
-                  steer: float | None = None) -> int:
-    """The motion's state nearest the base at (x, y), searched over the 2 s from
-    state `start` on (the last one found); with `steer`, wheel angles count too
-    (0.2 m per rad), so the search moves on while the base turns its wheels in
-    place."""
-    window = motion.states[start:start + _TRACK_WINDOW]
-    d = np.hypot(window[:, 0] - x, window[:, 1] - y)
-    if steer is not None:
-        d = d + 0.2 * np.abs(fold_line_angle(window[:, 2] - steer))
-    return start + int(np.argmin(d))
-
-
-def track_command(motion: TimedMotion, i: int, x: float, y: float,
-                  steer: float) -> tuple[float, float]:
-    """(steering rate, drive speed) for a base at (x, y) with wheel angle `steer`
-    at the motion's state i: its commands there, with feedback that turns the
-    wheels onto the motion's wheel angle one state on (_TRACK_STEER_GAIN) and,
-    through it, the base back onto the motion's line (atan of _TRACK_OFFSET_GAIN
-    times the offset); the drive slows by the cosine of the wheels' error."""
-    states, commands = motion.states, motion.commands
-    j = min(i + 1, len(states) - 1)
-    u, r = commands[i]
-    heading = states[j, 2] if u >= 0 else states[j, 2] + math.pi
-    ex, ey = x - states[i, 0], y - states[i, 1]
-    left = -math.sin(heading) * ex + math.cos(heading) * ey
-    error = fold_line_angle(states[j, 2] - math.atan(_TRACK_OFFSET_GAIN * left) - steer)
-    return r + _TRACK_STEER_GAIN * error, u * max(math.cos(error), 0.0)
-
+            motion = search.motion
+            if motion is not None and self.carried:
+                motion = dataclasses.replace(motion, carried=True)
+            self.done, self.motion, self._search = True, motion, None

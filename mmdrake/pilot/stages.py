@@ -47,7 +47,6 @@ from mmdrake.pilot.final_pose import (
     FINAL_POSE_STAGES,
     configure_start,
 )
-from mmdrake.pilot.motion_plan import nearest_state
 from mmdrake.pilot.state import (
     PLAN_BUDGET,
     PilotState,
@@ -59,6 +58,7 @@ from mmdrake.pilot.state import (
     passed,
 )
 from mmdrake.pilot.state import transition_to as _to
+from mmdrake.pilot.tracking import nearest_state
 from mmdrake.pilot.tuck import span_at
 
 FINAL_RANGE = 0.25  # m: a stall nearer the goal than this starts the final approach
@@ -336,12 +336,14 @@ def _yield(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:
 
 
 def _tuck_switch(s: PilotState, t: float, plans: Plans) -> Transition:
-    """TIMED and TUCKED on the timed motion: tucked within a gap's span."""
+    """TIMED and TUCKED on the timed motion: tucked within a span (a gap's, or
+    one of hanging obstacles, whose fourth entry says so)."""
     if not plans.tuck_spans:
         return s, ()
     span = span_at(plans.tuck_spans, float(plans.arc[s.index]))
     if span is not None and s.stage == Stage.TIMED:
-        return _to(s, t, "tuck", f"a gap between walls ahead, {span[1] - span[0]:.2f} m "
+        what = span[3] if len(span) > 3 else "a gap between walls"
+        return _to(s, t, "tuck", f"{what} ahead, {span[1] - span[0]:.2f} m "
                    "of the timed motion: the arm tucked over the base through it",
                    stage=Stage.TUCKED)
     if span is None and s.stage == Stage.TUCKED:

@@ -205,8 +205,8 @@ class Plans:
         if self._navigator_ready > check and not nav.ready and nav.advance(cells):
             self._navigator_ready = check
         search = self.search
-        if units and self._search_done > check and not search.done and \
-                search.advance(units):
+        if units and self._search_done > check and (search.done or
+                                                     search.advance(units)):
             self._search_done = check
             self._set_motion(search.motion)
 

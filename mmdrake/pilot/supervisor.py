@@ -31,7 +31,7 @@ from mmdrake.extensions.unwind import waist_detour
 from mmdrake.pilot.commanded_base import hold_command
 from mmdrake.pilot.config import PilotConfig
 from mmdrake.pilot.final_pose import INSERT_SPEED, UNFOLD_NEAR, place
-from mmdrake.pilot.motion_plan import TimedMotion, nearest_state, track_command
+from mmdrake.pilot.motion_plan import TimedMotion
 from mmdrake.pilot.navigator import Navigator
 from mmdrake.pilot.stages import ROUTE_LOOKAHEAD, aim, schema_settings, step
 from mmdrake.pilot.state import (
@@ -43,6 +43,7 @@ from mmdrake.pilot.state import (
     Rules,
     Stage,
 )
+from mmdrake.pilot.tracking import nearest_state, track_command
 from mmdrake.pilot.tuck import span_at
 
 _SETTINGS = ("noise_gain", "avoid_past_gain", "goal_scale", "circulation_scale",
@@ -249,7 +250,7 @@ class Pilot(LeafSystem):
                              else [waypoint[0], waypoint[1], 1.0])
 
     def _calc_base_command(self, context, output):
-        """`motion_plan.track_command` at the timed motion's state nearest the base
+        """`tracking.track_command` at the timed motion's state nearest the base
         while it is driven, zero rates while it is planned, else zeros."""
         stage = self._stage(context)
         held = place(stage, self._plans) if self._final is not None else None

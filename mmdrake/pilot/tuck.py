@@ -48,7 +48,7 @@ def _top(ob) -> float:
     return z + shape.radius
 
 
-def _nearest(fp, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def nearest_on_footprint(fp, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The footprint's points nearest the points (x, y) (arrays)."""
     kind, cx, cy, extent = fp
     if kind == "box":
@@ -69,7 +69,7 @@ def in_gap(footprints, x, y, heading):
     left = np.full(x.shape, np.inf)
     right = np.full(x.shape, np.inf)
     for fp in footprints:
-        px, py = _nearest(fp, x, y)
+        px, py = nearest_on_footprint(fp, x, y)
         dx, dy = px - x, py - y
         d = np.hypot(dx, dy)
         on_left = ux * dy - uy * dx >= 0.0

@@ -156,6 +156,15 @@ class ReachProblem:
         return bool(np.all(base >= lo) and np.all(base <= hi)
                     and self.min_distance(moved) >= clearance)
 
+    def unfolds(self, q, carry, clearance: float = CLEARANCE) -> bool:
+        """Whether the arm's straight way in joint space from `carry` (the arm's
+        joints) to pose q's, the base at q's place, is clear by `clearance`."""
+        idx = self.robot.q_index
+        base = np.array([q[idx["base_x"]], q[idx["base_y"]]], dtype=float)
+        arm = np.asarray(q, dtype=float)[self.robot.arm_q]
+        return all(self._clear(q, base, carry + (arm - carry) * f, clearance)
+                   for f in np.linspace(0.0, 1.0, UNFOLD_STEPS))
+
     def approach(self, q, directions, carry=None, clearance: float = CLEARANCE
                  ) -> tuple[tuple[float, float], bool]:
         """Where the base of pose q can start from to drive straight to its place

@@ -21,7 +21,7 @@ from mmdrake.core.move_robot import MoveRobot, SpeedLimits
 from mmdrake.core.move_to_goal import MoveToGoal
 from mmdrake.core.noise import Noise
 from mmdrake.core.optional_input import optional_inputs
-from mmdrake.core.robot import ARM_JOINTS, RATES
+from mmdrake.core.robot import RATES
 from mmdrake.extensions.avoid_moving_obstacle import GAIN as MOVING_GAIN
 from mmdrake.extensions.avoid_moving_obstacle import AvoidMovingObstacle
 from mmdrake.extensions.avoid_self import AvoidSelf
@@ -33,23 +33,22 @@ from mmdrake.extensions.move_to_configuration import MoveToConfiguration, arm_ta
 from mmdrake.extensions.standoff import Standoff
 from mmdrake.extensions.unwind import Unwind
 from mmdrake.extensions.velocity_damper import OBSTACLE_MARGIN, VelocityDamper
+from mmdrake.pilot.carry import tuck_spans
 from mmdrake.pilot.commanded_base import CommandedBase
 from mmdrake.pilot.confinement import approach_directions, is_confined
 from mmdrake.pilot.damping_choice import choose_damping
 from mmdrake.pilot.final_pose import CONFIGURE_GAIN
-from mmdrake.pilot.motion_plan import plan_to_reach
+from mmdrake.pilot.motion_plan import needs_carry, plan_to_reach
 from mmdrake.pilot.move_to_waypoint import MoveToWaypoint
 from mmdrake.pilot.state import FinalPose, PilotEvent
 from mmdrake.pilot.supervisor import Pilot
-from mmdrake.pilot.tuck import gap_spans, walls
+from mmdrake.pilot.tuck import walls
 from mmdrake.sim import config as sc
 from mmdrake.sim import sensing
+from mmdrake.sim.carried import FINAL_CLEARANCE, FINAL_SEEDS, carried_plan, folded
 from mmdrake.sim.dynamics import DynamicRobot
 from mmdrake.sim.feasibility import ReachProblem
 from mmdrake.sim.world import World
-
-FINAL_CLEARANCE = 0.03  # m: the final pose's clearance from every shape (the damper's room)
-FINAL_SEEDS = 4  # (count): IK seeds tried for a final pose with a clear approach
 
 
 def damping_functions(config: sc.DampingConfig) -> dict[str, PiecewiseLinear]:
@@ -211,14 +210,20 @@ class Wiring:
         start = (s.start.base_x, s.start.base_y, s.start.steer)
         known, config = sensing.known_before_start(self)
         final = self.final_pose()
+        carried = (final is None and config.plan_first
+                   and needs_carry(known, room, s.goal, start, waist))
+        plan = None
+        if carried:
+            final, plan = carried_plan(robot, s, known, room, start, waist,
+                                       self.pilot_events, self.sensed)
         target = None if final is None else (*final.approach, final.radius)
         fps = walls(known) if final is None else []
-        gaps = (lambda motion: gap_spans(motion, fps, s.goal, waist)) if fps else None
+        gaps = None if final is not None else tuck_spans(fps, known, s.goal, waist)
         pilot = self.add(Pilot(
             config, robot, s.goal, progress=s.stop.stuck_progress,
             navigator=sensing.navigator(self, known, room, waist),
-            motion_plan=lambda: plan_to_reach(known, room, s.goal, start, waist,
-                                              base_target=target),
+            motion_plan=lambda: plan or plan_to_reach(known, room, s.goal, start, waist,
+                                                      base_target=target),
             initial_events=tuple(self.pilot_events), waist_margin=JOINT_LIMIT_MARGIN,
             final=final, gaps=gaps),
             "pilot", goal_distance=self.out("move_to_goal", "goal_distance"),
@@ -226,7 +231,7 @@ class Wiring:
         steer = s.controller.move_to_goal.steer_gain
         self.add_schema(MoveToWaypoint(robot, steer_gain=steer), "move_to_waypoint",
                         position=self.position, waypoint=pilot.GetOutputPort("waypoint"))
-        if final is not None or gaps is not None:
+        if final is not None or fps or carried:
             self.add_schema(MoveToConfiguration(robot, gain=CONFIGURE_GAIN),
                             "move_to_configuration", position=self.position,
                             target=pilot.GetOutputPort("configuration"),
@@ -271,8 +276,7 @@ class Wiring:
                 continue
             base = (float(q[idx["base_x"]]), float(q[idx["base_y"]]))
             arm = arm_target(self.robot, q)
-            carry = arm.copy()
-            carry[[ARM_JOINTS.index(n) for n in ("shoulder", "elbow", "wrist_tilt")]] = 0.0
+            carry = folded(arm)
             approach, clear = problem.approach(
                 q, approach_directions(static, s.goal, influence, base),
                 carry=carry, clearance=FINAL_CLEARANCE)

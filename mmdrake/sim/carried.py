@@ -1,0 +1,83 @@
+"""The pilot's plan where obstacles hang above the base's way (beyond the paper;
+paper 6: the planner configures the reactive layer).
+
+When hanging obstacles close every way the timed motion keeps its margin on
+(`motion_plan.needs_carry`), the pilot plans it with the arm tucked upright
+(`carry.CarryMap`), before the run, to a final pose's place: a collision-free
+pose by inverse kinematics whose arm unfolds clear there from its carry pose
+(`carried_pose`). The arm is carried in that pose all the way (stage TIMED with a
+final pose), then unfolds to it (`final_pose`'s stages). Without such a pose, or
+without a motion to its place, the motion goes to the goal's reach and the arm
+is tucked where it passes hanging obstacles (`carry.tuck_spans`).
+"""
+
+from __future__ import annotations
+
+from mmdrake.core.robot import ARM_JOINTS
+from mmdrake.extensions.move_to_configuration import arm_target
+from mmdrake.pilot.carry import CarryMap, joined
+from mmdrake.pilot.motion_plan import TIMED_MARGIN, ReachPlan, plan_to_reach
+from mmdrake.pilot.navigator import base_region
+from mmdrake.pilot.state import FinalPose, PilotEvent
+from mmdrake.sim import config as sc
+from mmdrake.sim.feasibility import ReachProblem
+
+CARRIED_PRESTART = 60000  # (units of work): the carried motion's search before the start
+CARRIED_TARGET = 0.25  # m: the carried motion ends this near its final pose's place
+FINAL_CLEARANCE = 0.03  # m: the final pose's clearance from every shape (the damper's room)
+FINAL_SEEDS = 4  # (count): IK seeds tried for a final pose
+
+
+def folded(arm):
+    """The arm's joints (an array) folded upright over the base, the waist's kept."""
+    out = arm.copy()
+    out[[ARM_JOINTS.index(n) for n in ("shoulder", "elbow", "wrist_tilt")]] = 0.0
+    return out
+
+
+def carried_poses(robot, s: sc.Scenario):
+    """Collision-free final poses by inverse kinematics, one from each of up to
+    FINAL_SEEDS seeds, whose arm unfolds clear at their place from their carry
+    pose (`feasibility.ReachProblem.unfolds`); each one's approach is its place."""
+    problem = ReachProblem(sc.static_obstacles(s), s.room.size)
+    idx = robot.q_index
+    for seed in range(FINAL_SEEDS):
+        q = problem.solve(s.goal, start=(s.start.base_x, s.start.base_y),
+                          clearance=FINAL_CLEARANCE, seed=seed)
+        if q is None:
+            continue
+        arm = arm_target(robot, q)
+        if problem.unfolds(q, folded(arm), FINAL_CLEARANCE):
+            base = (float(q[idx["base_x"]]), float(q[idx["base_y"]]))
+            yield FinalPose(base, tuple(arm.tolist()), base, tuple(folded(arm).tolist()))
+
+
+def carried_plan(robot, s: sc.Scenario, known, room: float, start, waist: float,
+                 events: list, sensed: bool = False
+                 ) -> tuple[FinalPose | None, ReachPlan]:
+    """The final pose (or None) and the carried timed motion's search, run before
+    the start for up to CARRIED_PRESTART units: to the first of `carried_poses`
+    whose place (within CARRIED_TARGET) a way at the motion's margin joins to the
+    start on the CarryMap, else to the goal's reach. The decision is added to
+    `events`. `sensed`: no final pose (the obstacles are not all known)."""
+    base_map = CarryMap(known, 0.0, room)
+    for final in () if sensed else carried_poses(robot, s):
+        if not joined(base_map, base_region(base_map, final.base, CARRIED_TARGET),
+                      start, TIMED_MARGIN):
+            continue
+        plan = plan_to_reach(known, room, s.goal, start, waist, carried=True,
+                             base_target=(*final.base, CARRIED_TARGET))
+        plan.advance(CARRIED_PRESTART)
+        if plan.motion is not None:
+            events.append(PilotEvent(
+                0.0, "final pose", f"obstacles hang above the base's way: a "
+                f"collision-free pose by inverse kinematics, the base at "
+                f"({final.base[0]:.2f}, {final.base[1]:.2f}), the arm carried tucked "
+                "on the way there"))
+            return final, plan
+        break
+    plan = plan_to_reach(known, room, s.goal, start, waist, carried=True)
+    plan.advance(CARRIED_PRESTART)
+    events.append(PilotEvent(0.0, "carried", "obstacles hang above the base's way: "
+                             "the timed motion planned with the arm tucked under them"))
+    return None, plan
