@@ -8,7 +8,8 @@ then close every way to the goal though the base itself passes under them. When
 they do (no way at the motion's margin on that map, `blocked`), the pilot plans
 on a `CarryMap` instead: obstacles reaching below the base's top keep the base's
 footprint clear, those hanging above it (up to CARRY_TOP, the upright arm's
-height) only the tucked arm's column, CARRY_RADIUS round the base's axis. Where
+height) only the tucked arm's column, CARRY_RADIUS round the base's axis; the
+motion keeps CARRY_MARGIN on it. Where
 the motion then passes within OVERHEAD_NEAR of such an obstacle
 (`overhead_spans`), the arm is tucked upright over the base (stage TUCKED, as
 through a gap between walls, `tuck`).
@@ -26,6 +27,7 @@ from mmdrake.pilot.tuck import TUCK_AFTER, TUCK_AHEAD, gap_spans, nearest_on_foo
 
 CARRY_TOP = 1.6  # m: obstacles reaching below this meet the arm tucked upright
 CARRY_RADIUS = 0.12  # m: the tucked arm's column round the base's axis (its turret's 0.09)
+CARRY_MARGIN = 0.03  # m: the carried motion's clearance (as the final pose's)
 OVERHEAD_NEAR = 0.7  # m: the base's axis this near a hanging obstacle: the arm tucked
 
 

@@ -352,7 +352,8 @@ class ReachPlan:
 
     def _new_search(self, base_map: BaseMap, weight: float, expansions: int,
                     navigator: Navigator | None = None) -> MotionSearch:
-        return MotionSearch(base_map, self._goal, self._start, margin=TIMED_MARGIN,
+        margin = carry.CARRY_MARGIN if self.carried else TIMED_MARGIN
+        return MotionSearch(base_map, self._goal, self._start, margin=margin,
                             slack=self._slack, waist_limit=self._waist,
                             turn_rate=TIMED_TURN_RATE, weight=weight,
                             near_cost=0.0 if weight == 1.0 else NEAR_COST,

@@ -15,8 +15,9 @@ from __future__ import annotations
 
 from mmdrake.core.robot import ARM_JOINTS
 from mmdrake.extensions.move_to_configuration import arm_target
+from mmdrake.pilot import carry
 from mmdrake.pilot.carry import CarryMap, joined
-from mmdrake.pilot.motion_plan import TIMED_MARGIN, ReachPlan, plan_to_reach
+from mmdrake.pilot.motion_plan import ReachPlan, plan_to_reach
 from mmdrake.pilot.navigator import base_region
 from mmdrake.pilot.state import FinalPose, PilotEvent
 from mmdrake.sim import config as sc
@@ -63,7 +64,7 @@ def carried_plan(robot, s: sc.Scenario, known, room: float, start, waist: float,
     base_map = CarryMap(known, 0.0, room)
     for final in () if sensed else carried_poses(robot, s):
         if not joined(base_map, base_region(base_map, final.base, CARRIED_TARGET),
-                      start, TIMED_MARGIN):
+                      start, carry.CARRY_MARGIN):
             continue
         plan = plan_to_reach(known, room, s.goal, start, waist, carried=True,
                              base_target=(*final.base, CARRIED_TARGET))
