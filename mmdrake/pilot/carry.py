@@ -8,9 +8,9 @@ then close every way to the goal though the base itself passes under them. When
 they do (no way at the motion's margin on that map, `blocked`), the pilot plans
 on a `CarryMap` instead: obstacles reaching below the base's top keep the base's
 footprint clear, those hanging above it (up to CARRY_TOP, the upright arm's
-height) only the tucked arm's column, CARRY_RADIUS round the base's axis; the
-motion keeps CARRY_MARGIN on it. Where
-the motion then passes within OVERHEAD_NEAR of such an obstacle
+height) only the tucked arm's column, CARRY_RADIUS round the base's axis (the
+motion keeps the timed motion's margin on it, or CARRY_MARGIN where that finds no
+way). Where the motion then passes within OVERHEAD_NEAR of such an obstacle
 (`overhead_spans`), the arm is tucked upright over the base (stage TUCKED, as
 through a gap between walls, `tuck`).
 """

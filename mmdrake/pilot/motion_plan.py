@@ -296,17 +296,19 @@ def timed_slack(goal_height: float) -> float:
 
 
 def plan_to_reach(obstacles, room_size: float, goal, start, waist_limit: float,
-                  base_target=None, carried: bool | None = None) -> ReachPlan:
+                  base_target=None, carried: bool | None = None,
+                  margin: float = TIMED_MARGIN) -> ReachPlan:
     """The pilot's timed motion from `start` (x, y, wheel angle) to the goal's reach
     on a room of `room_size` (m), with the TIMED_* constants: a search not yet run
     (`ReachPlan.advance`; its `motion` once done). With `base_target` (x, y, radius:
     a final pose's base) it ends within the radius of (x, y) instead. `carried`:
-    on `carry.CarryMap`s (None: as `needs_carry` says, without `base_target`)."""
+    on `carry.CarryMap`s (None: as `needs_carry` says, without `base_target`);
+    `margin` (m): the motion's clearance."""
     if carried is None:
         carried = base_target is None and needs_carry(obstacles, room_size, goal, start,
                                                       waist_limit)
     return ReachPlan(obstacles, room_size, goal, start, waist_limit, base_target,
-                     carried)
+                     carried, margin)
 
 
 def needs_carry(obstacles, room_size: float, goal, start, waist_limit: float) -> bool:
@@ -334,12 +336,14 @@ class ReachPlan:
     returns whether it is done, and `motion` is then the result (or None)."""
 
     def __init__(self, obstacles, room_size: float, goal, start, waist_limit: float,
-                 base_target=None, carried: bool = False):
+                 base_target=None, carried: bool = False,
+                 margin: float = TIMED_MARGIN):
         self._obstacles, self._room = obstacles, float(room_size)
         self._target = base_target
         self._goal, self._start = np.asarray(goal, dtype=float), tuple(start)
         self._waist, self._slack = waist_limit, timed_slack(goal[2])
         self.margin, self.carried = WINDOW_MARGIN, bool(carried)
+        self._clearance = float(margin)
         self.expansions, self.windows, self.weighted = 0, 0, False
         self.done, self.motion, self._search, self._map = False, None, None, None
         self._spent = []
@@ -352,8 +356,7 @@ class ReachPlan:
 
     def _new_search(self, base_map: BaseMap, weight: float, expansions: int,
                     navigator: Navigator | None = None) -> MotionSearch:
-        margin = carry.CARRY_MARGIN if self.carried else TIMED_MARGIN
-        return MotionSearch(base_map, self._goal, self._start, margin=margin,
+        return MotionSearch(base_map, self._goal, self._start, margin=self._clearance,
                             slack=self._slack, waist_limit=self._waist,
                             turn_rate=TIMED_TURN_RATE, weight=weight,
                             near_cost=0.0 if weight == 1.0 else NEAR_COST,

@@ -17,7 +17,7 @@ from mmdrake.core.robot import ARM_JOINTS
 from mmdrake.extensions.move_to_configuration import arm_target
 from mmdrake.pilot import carry
 from mmdrake.pilot.carry import CarryMap, joined
-from mmdrake.pilot.motion_plan import ReachPlan, plan_to_reach
+from mmdrake.pilot.motion_plan import TIMED_MARGIN, ReachPlan, plan_to_reach, timed_slack
 from mmdrake.pilot.navigator import base_region
 from mmdrake.pilot.state import FinalPose, PilotEvent
 from mmdrake.sim import config as sc
@@ -57,28 +57,36 @@ def carried_plan(robot, s: sc.Scenario, known, room: float, start, waist: float,
                  events: list, sensed: bool = False
                  ) -> tuple[FinalPose | None, ReachPlan]:
     """The final pose (or None) and the carried timed motion's search, run before
-    the start for up to CARRIED_PRESTART units: to the first of `carried_poses`
-    whose place (within CARRIED_TARGET) a way at the motion's margin joins to the
-    start on the CarryMap, else to the goal's reach. The decision is added to
-    `events`. `sensed`: no final pose (the obstacles are not all known)."""
+    the start for up to CARRIED_PRESTART units each: keeping TIMED_MARGIN, else
+    carry.CARRY_MARGIN, to the place (within CARRIED_TARGET) of the first of
+    `carried_poses` that a way at that margin on the CarryMap joins to the start,
+    else to the goal's reach. The decision is added to `events`. `sensed`: no
+    final pose (the obstacles are not all known)."""
     base_map = CarryMap(known, 0.0, room)
-    for final in () if sensed else carried_poses(robot, s):
-        if not joined(base_map, base_region(base_map, final.base, CARRIED_TARGET),
-                      start, carry.CARRY_MARGIN):
-            continue
-        plan = plan_to_reach(known, room, s.goal, start, waist, carried=True,
-                             base_target=(*final.base, CARRIED_TARGET))
-        plan.advance(CARRIED_PRESTART)
-        if plan.motion is not None:
-            events.append(PilotEvent(
-                0.0, "final pose", f"obstacles hang above the base's way: a "
-                f"collision-free pose by inverse kinematics, the base at "
-                f"({final.base[0]:.2f}, {final.base[1]:.2f}), the arm carried tucked "
-                "on the way there"))
-            return final, plan
-        break
-    plan = plan_to_reach(known, room, s.goal, start, waist, carried=True)
-    plan.advance(CARRIED_PRESTART)
+    poses = [] if sensed else list(carried_poses(robot, s))
+    plan = None
+    for margin in (TIMED_MARGIN, carry.CARRY_MARGIN):
+        final = next((f for f in poses if joined(
+            base_map, base_region(base_map, f.base, CARRIED_TARGET), start, margin)),
+            None)
+        if final is not None:
+            plan = plan_to_reach(known, room, s.goal, start, waist, carried=True,
+                                 base_target=(*final.base, CARRIED_TARGET), margin=margin)
+            plan.advance(CARRIED_PRESTART)
+            if plan.motion is not None:
+                events.append(PilotEvent(
+                    0.0, "final pose", f"obstacles hang above the base's way: a "
+                    f"collision-free pose by inverse kinematics, the base at "
+                    f"({final.base[0]:.2f}, {final.base[1]:.2f}), the arm carried "
+                    f"tucked on the way there, {margin:.2f} m clear"))
+                return final, plan
+        if plan is None or not carry.blocked(base_map, s.goal, start, margin,
+                                             timed_slack(s.goal[2]), waist):
+            plan = plan_to_reach(known, room, s.goal, start, waist, carried=True,
+                                 margin=margin)
+            plan.advance(CARRIED_PRESTART)
+            if plan.motion is not None:
+                break
     events.append(PilotEvent(0.0, "carried", "obstacles hang above the base's way: "
                              "the timed motion planned with the arm tucked under them"))
     return None, plan
