@@ -57,36 +57,40 @@ def carried_plan(robot, s: sc.Scenario, known, room: float, start, waist: float,
                  events: list, sensed: bool = False
                  ) -> tuple[FinalPose | None, ReachPlan]:
     """The final pose (or None) and the carried timed motion's search, run before
-    the start for up to CARRIED_PRESTART units each: keeping TIMED_MARGIN, else
-    carry.CARRY_MARGIN, to the place (within CARRIED_TARGET) of the first of
-    `carried_poses` that a way at that margin on the CarryMap joins to the start,
-    else to the goal's reach. The decision is added to `events`. `sensed`: no
-    final pose (the obstacles are not all known)."""
+    the start for up to CARRIED_PRESTART units each: to the place (within
+    CARRIED_TARGET) of the first of `carried_poses` that a way keeping
+    TIMED_MARGIN, else carry.CARRY_MARGIN, on the CarryMap joins to the start;
+    else to the goal's reach, at the same margins. The decision is added to
+    `events`. `sensed`: no final pose (the obstacles are not all known)."""
     base_map = CarryMap(known, 0.0, room)
     poses = [] if sensed else list(carried_poses(robot, s))
-    plan = None
-    for margin in (TIMED_MARGIN, carry.CARRY_MARGIN):
+    margins = (TIMED_MARGIN, carry.CARRY_MARGIN)
+    for margin in margins:
         final = next((f for f in poses if joined(
             base_map, base_region(base_map, f.base, CARRIED_TARGET), start, margin)),
             None)
-        if final is not None:
-            plan = plan_to_reach(known, room, s.goal, start, waist, carried=True,
-                                 base_target=(*final.base, CARRIED_TARGET), margin=margin)
-            plan.advance(CARRIED_PRESTART)
-            if plan.motion is not None:
-                events.append(PilotEvent(
-                    0.0, "final pose", f"obstacles hang above the base's way: a "
-                    f"collision-free pose by inverse kinematics, the base at "
-                    f"({final.base[0]:.2f}, {final.base[1]:.2f}), the arm carried "
-                    f"tucked on the way there, {margin:.2f} m clear"))
-                return final, plan
-        if plan is None or not carry.blocked(base_map, s.goal, start, margin,
-                                             timed_slack(s.goal[2]), waist):
-            plan = plan_to_reach(known, room, s.goal, start, waist, carried=True,
-                                 margin=margin)
-            plan.advance(CARRIED_PRESTART)
-            if plan.motion is not None:
-                break
+        if final is None:
+            continue
+        plan = plan_to_reach(known, room, s.goal, start, waist, carried=True,
+                             base_target=(*final.base, CARRIED_TARGET), margin=margin)
+        plan.advance(CARRIED_PRESTART)
+        if plan.motion is not None:
+            events.append(PilotEvent(
+                0.0, "final pose", f"obstacles hang above the base's way: a "
+                f"collision-free pose by inverse kinematics, the base at "
+                f"({final.base[0]:.2f}, {final.base[1]:.2f}), the arm carried "
+                f"tucked on the way there, {margin:.2f} m clear"))
+            return final, plan
     events.append(PilotEvent(0.0, "carried", "obstacles hang above the base's way: "
                              "the timed motion planned with the arm tucked under them"))
+    slack = timed_slack(s.goal[2])
+    for margin in margins:
+        if margin != margins[-1] and carry.blocked(base_map, s.goal, start, margin,
+                                                   slack, waist):
+            continue
+        plan = plan_to_reach(known, room, s.goal, start, waist, carried=True,
+                             margin=margin)
+        plan.advance(CARRIED_PRESTART)
+        if plan.motion is not None:
+            break
     return None, plan
