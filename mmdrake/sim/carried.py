@@ -55,9 +55,10 @@ def carried_poses(robot, s: sc.Scenario):
 
 def carried_plan(robot, s: sc.Scenario, known, room: float, start, waist: float,
                  events: list, sensed: bool = False
-                 ) -> tuple[FinalPose | None, ReachPlan]:
+                 ) -> tuple[FinalPose | None, ReachPlan | None]:
     """The final pose (or None) and the carried timed motion's search, run before
-    the start for up to CARRIED_PRESTART units each: to the place (within
+    the start for up to CARRIED_PRESTART units each (None: none found a motion,
+    the pilot plans as without hanging obstacles): to the place (within
     CARRIED_TARGET) of the first of `carried_poses` that a way keeping
     TIMED_MARGIN, else carry.CARRY_MARGIN, on the CarryMap joins to the start;
     else to the goal's reach, at the same margins. The decision is added to
@@ -81,16 +82,16 @@ def carried_plan(robot, s: sc.Scenario, known, room: float, start, waist: float,
                 f"({final.base[0]:.2f}, {final.base[1]:.2f}), the arm carried "
                 f"tucked on the way there, {margin:.2f} m clear"))
             return final, plan
-    events.append(PilotEvent(0.0, "carried", "obstacles hang above the base's way: "
-                             "the timed motion planned with the arm tucked under them"))
     slack = timed_slack(s.goal[2])
     for margin in margins:
-        if margin != margins[-1] and carry.blocked(base_map, s.goal, start, margin,
-                                                   slack, waist):
+        if carry.blocked(base_map, s.goal, start, margin, slack, waist):
             continue
         plan = plan_to_reach(known, room, s.goal, start, waist, carried=True,
                              margin=margin)
         plan.advance(CARRIED_PRESTART)
         if plan.motion is not None:
-            break
-    return None, plan
+            events.append(PilotEvent(
+                0.0, "carried", "obstacles hang above the base's way: the timed motion "
+                f"planned with the arm tucked under them, {margin:.2f} m clear"))
+            return None, plan
+    return None, None

@@ -216,14 +216,15 @@ class Wiring:
         if carried:
             final, plan = carried_plan(robot, s, known, room, start, waist,
                                        self.pilot_events, self.sensed)
+            carried = plan is not None
         target = None if final is None else (*final.approach, final.radius)
         fps = walls(known) if final is None else []
         gaps = None if final is not None else tuck_spans(fps, known, s.goal, waist)
         pilot = self.add(Pilot(
             config, robot, s.goal, progress=s.stop.stuck_progress,
             navigator=sensing.navigator(self, known, room, waist),
-            motion_plan=lambda: plan or plan_to_reach(known, room, s.goal, start, waist,
-                                                      base_target=target),
+            motion_plan=lambda: plan or plan_to_reach(
+                known, room, s.goal, start, waist, base_target=target, carried=False),
             initial_events=tuple(self.pilot_events), waist_margin=JOINT_LIMIT_MARGIN,
             final=final, gaps=gaps),
             "pilot", goal_distance=self.out("move_to_goal", "goal_distance"),
