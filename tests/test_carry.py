@@ -6,12 +6,14 @@ import math
 import types
 
 import numpy as np
+from test_final_pose import RULES, reading
 from test_pilot_stages import straight_motion
 
 from mmdrake.core.robot import BASE_RADIUS
 from mmdrake.pilot import carry
 from mmdrake.pilot.motion_plan import TIMED_HEIGHT, TIMED_MARGIN, needs_carry, plan_to_reach
 from mmdrake.pilot.navigator import BaseMap, goal_region
+from mmdrake.pilot.stages import step
 from mmdrake.pilot.state import PilotState, Plans, Stage
 from mmdrake.pilot.tuck import TUCK_AFTER, TUCK_AHEAD
 
@@ -100,7 +102,8 @@ def test_a_search_done_before_the_pilot_gets_it_is_its_motion_at_the_start():
     plans = Plans((5.0, 0.0, 0.6), None, None, search=done)
     plans.prepare()
     assert not plans.planning_at(0) and plans.motion is done.motion
-    assert PilotState().stage == Stage.NOMINAL
+    s, _ = step(PilotState(), reading(0.0), RULES, plans)
+    assert s.stage == Stage.TIMED  # driven from the start, not searched on
 
 
 def test_the_only_way_beside_a_hanging_box_is_driven_tucked_without_a_contact():
