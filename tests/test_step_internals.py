@@ -150,6 +150,24 @@ def test_release_frees_a_run_diagram():
         assert kept == [[True, True], [False, False]]
 
 
+def test_the_pilots_checks_do_not_compute_a_step_twice(monkeypatch):
+    """A pilot check without events changes no state (EventStatus.DidNothing), so
+    the control step's computation (MoveRobot's pseudo-torques) runs once a step:
+    writing the pilot's state back would invalidate everything downstream of it."""
+    calls = []
+    original = MoveRobot._calc_torques
+
+    def counted(self, context, value):
+        calls.append(context.get_time())
+        return original(self, context, value)
+
+    monkeypatch.setattr(MoveRobot, "_calc_torques", counted)
+    built = build_diagram(scenes.make_scene(5, 5, "floor"))
+    result = simulate(built)
+    assert built.pilot is not None and result.report["steps"] > 100
+    assert len(calls) <= result.report["steps"] + 2
+
+
 def test_pseudo_wrenches_of_takes_arrays_as_they_are():
     body = np.array([2], dtype=np.int64)
     rows = np.zeros((1, 3))

@@ -23,7 +23,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from mmdrake.core.optional_input import OptionalInput
 from mmdrake.core.robot import DRIVE_SPEED_LIMIT, RobotModel, arm_reach
@@ -217,10 +217,15 @@ class Pilot(LeafSystem):
         discrete_state.set_value(self._state, new.to_vector())
 
     def _log_events(self, context, state):
+        # A check without events changes nothing: saying so keeps the simulator from
+        # writing the pilot's state back, which would invalidate every output
+        # downstream and recompute the whole control step for the update.
         _, events = self._transition(context)
-        if events:
-            state.get_mutable_abstract_state(int(self._events)).set_value(
-                self._events_of(context) + events)
+        if not events:
+            return EventStatus.DidNothing()
+        state.get_mutable_abstract_state(int(self._events)).set_value(
+            self._events_of(context) + events)
+        return EventStatus.Succeeded()
 
     def _setting(self, name: str):
         """The calc of the output `name`, one of the stage's SchemaSettings."""
