@@ -107,9 +107,13 @@ class Proximity:
         cached = self._repulsion
         if cached is not None and cached[0] is profile:
             return cached[1]
-        R = np.zeros(2)
-        for k, distance in enumerate(self.distance):
-            R += profile(distance) * self.n_away[k][:2]
+        rx = ry = 0.0
+        for distance, n in zip(self.distance, self.n_away, strict=True):
+            m = profile(distance)
+            nx, ny = n[:2].tolist()
+            rx += m * nx
+            ry += m * ny
+        R = np.array((rx, ry))
         R.flags.writeable = False
         self._repulsion = (profile, R)
         return R
@@ -237,7 +241,8 @@ class AvoidStaticObstacles(LeafSystem):
         obstacles, parts = self._obstacle_keys, self._part_keys
         influence = self._profile.influence
         for pair in query.ComputeSignedDistancePairwiseClosestPoints(influence):
-            if not np.isfinite(pair.nhat_BA_W).all():
+            nhat = pair.nhat_BA_W
+            if not math.isfinite(nhat.sum()):
                 continue  # touching exactly: SceneGraph has no normal (dynamic mode)
             a, b = pair.id_A, pair.id_B
             part_a, part_b = parts.get(a.get_value()), parts.get(b.get_value())
@@ -246,13 +251,13 @@ class AvoidStaticObstacles(LeafSystem):
                 if part_b is None or obstacle is None:
                     continue
                 robot_id, obstacle_id, part = b, a, part_b
-                p_GC, n = pair.p_BCb, -pair.nhat_BA_W
+                p_GC, n = pair.p_BCb, -nhat
             elif part_b is None:
                 obstacle = obstacles.get(b.get_value())
                 if obstacle is None:
                     continue
                 robot_id, obstacle_id, part = a, b, part_a
-                p_GC, n = pair.p_ACa, pair.nhat_BA_W
+                p_GC, n = pair.p_ACa, nhat
             else:
                 distance = pair.distance
                 if distance >= SELF_RANGE:
@@ -261,7 +266,7 @@ class AvoidStaticObstacles(LeafSystem):
                 prox.self_ids.append((a, b))
                 prox.self_parts.append((part_a, part_b))
                 prox.self_points.append((pair.p_ACa, pair.p_BCb))
-                prox.self_normal.append(pair.nhat_BA_W)
+                prox.self_normal.append(nhat)
                 continue
             distance = pair.distance
             if distance >= influence:
