@@ -161,6 +161,11 @@ class ReachProblem:
         joints) to pose q's, the base at q's place, is clear by `clearance`."""
         idx = self.robot.q_index
         base = np.array([q[idx["base_x"]], q[idx["base_y"]]], dtype=float)
+        return self._unfolds_at(q, base, carry, clearance)
+
+    def _unfolds_at(self, q, base, carry, clearance: float) -> bool:
+        """Whether the arm's straight way in joint space from `carry` to pose q's,
+        the base at `base`, is clear by `clearance` (UNFOLD_STEPS poses)."""
         arm = np.asarray(q, dtype=float)[self.robot.arm_q]
         return all(self._clear(q, base, carry + (arm - carry) * f, clearance)
                    for f in np.linspace(0.0, 1.0, UNFOLD_STEPS))
@@ -176,7 +181,6 @@ class ReachProblem:
         Returns the place and whether it is a full, clear one."""
         idx = self.robot.q_index
         base = np.array([q[idx["base_x"]], q[idx["base_y"]]], dtype=float)
-        arm = np.asarray(q, dtype=float)[self.robot.arm_q]
         best, best_d = base, 0.0
         for distance in APPROACH_DISTANCES:
             for direction in directions:
@@ -194,9 +198,7 @@ class ReachProblem:
                 if clear_d < distance - 1e-9:
                     continue
                 start = base + distance * u
-                if carry is None or all(
-                        self._clear(q, start, carry + (arm - carry) * f, clearance)
-                        for f in np.linspace(0.0, 1.0, UNFOLD_STEPS)):
+                if carry is None or self._unfolds_at(q, start, carry, clearance):
                     return (float(start[0]), float(start[1])), True
         return (float(best[0]), float(best[1])), False
 
