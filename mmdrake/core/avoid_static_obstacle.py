@@ -80,11 +80,15 @@ class Proximity:
     Self pairs (the robot's own non-adjacent pairs the model allows, see
     robot.SELF_PAIRS): distance, both ids and names, both closest points, and the
     normal pointing from B to A; only those closer than SELF_RANGE.
+    The ids' integer values (`robot_keys`, `obstacle_keys`, `self_keys`) and the
+    robot geometries' rotations (`rotation`) are read once and shared by every
+    system that reads the pairs: each read is a call into C++.
     """
 
     __slots__ = ("distance", "robot_id", "part", "obstacle_id", "obstacle", "p_GC",
                  "n_away", "self_distance", "self_ids", "self_parts", "self_points",
-                 "self_normal", "_repulsion")
+                 "self_normal", "_repulsion", "_robot_keys", "_obstacle_keys",
+                 "_self_keys", "_rotations")
 
     def __init__(self):
         self.distance: list[float] = []
@@ -100,6 +104,34 @@ class Proximity:
         self.self_points: list[tuple[np.ndarray, np.ndarray]] = []
         self.self_normal: list[np.ndarray] = []
         self._repulsion = None
+        self._robot_keys = self._obstacle_keys = self._self_keys = None
+        self._rotations: dict = {}
+
+    def robot_keys(self) -> list[int]:
+        """The robot geometries' id values, pair by pair."""
+        if self._robot_keys is None:
+            self._robot_keys = [g.get_value() for g in self.robot_id]
+        return self._robot_keys
+
+    def obstacle_keys(self) -> list[int]:
+        """The obstacles' id values, pair by pair."""
+        if self._obstacle_keys is None:
+            self._obstacle_keys = [g.get_value() for g in self.obstacle_id]
+        return self._obstacle_keys
+
+    def self_keys(self) -> list[tuple[int, int]]:
+        """Both geometries' id values, self pair by self pair."""
+        if self._self_keys is None:
+            self._self_keys = [(a.get_value(), b.get_value()) for a, b in self.self_ids]
+        return self._self_keys
+
+    def rotation(self, query, gid, key: int):
+        """R_WG of the robot geometry `gid` (id value `key`) in `query`, the query
+        the pairs come from (read once per geometry)."""
+        R = self._rotations.get(key)
+        if R is None:
+            R = self._rotations[key] = query.GetPoseInWorld(gid).rotation()
+        return R
 
     def horizontal_repulsion(self, profile: RepulsionProfile) -> np.ndarray:
         """The horizontal sum of `profile`'s forces over the obstacle pairs (read-only,
@@ -144,11 +176,11 @@ def cross(a, b) -> np.ndarray:
     return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
 
 
-def limb_wrench(query, info, gid, p_GC, f, out):
+def limb_wrench(R_WG, info, p_GC, f, out):
     """Appends to `out` (body, p_BP, force, torque lists) the pseudo-force f at
-    point p_GC of a limb's geometry, moved to the limb's joint (its body origin):
-    the force and the torque it makes there (paper 4.2's limb repulsion)."""
-    R_WG = query.GetPoseInWorld(gid).rotation()
+    point p_GC of a limb's geometry (rotated R_WG in the world), moved to the
+    limb's joint (its body origin): the force and the torque it makes there
+    (paper 4.2's limb repulsion)."""
     out[0].append(info.body)
     out[1].append(ZERO)
     out[2].append(f)
@@ -238,25 +270,28 @@ class AvoidStaticObstacles(LeafSystem):
             return
         query = self._query_port.EvalAbstract(context).get_value()
         prox = Proximity()
+        robot_keys, obstacle_keys, self_keys = [], [], []
         obstacles, parts = self._obstacle_keys, self._part_keys
         influence = self._profile.influence
         for pair in query.ComputeSignedDistancePairwiseClosestPoints(influence):
             nhat = pair.nhat_BA_W
-            if not math.isfinite(nhat.sum()):
+            n0, n1, n2 = nhat.tolist()
+            if not math.isfinite(n0 + n1 + n2):
                 continue  # touching exactly: SceneGraph has no normal (dynamic mode)
             a, b = pair.id_A, pair.id_B
-            part_a, part_b = parts.get(a.get_value()), parts.get(b.get_value())
+            key_a, key_b = a.get_value(), b.get_value()
+            part_a, part_b = parts.get(key_a), parts.get(key_b)
             if part_a is None:
-                obstacle = obstacles.get(a.get_value())
+                obstacle = obstacles.get(key_a)
                 if part_b is None or obstacle is None:
                     continue
-                robot_id, obstacle_id, part = b, a, part_b
+                robot_id, obstacle_id, part, keys = b, a, part_b, (key_b, key_a)
                 p_GC, n = pair.p_BCb, -nhat
             elif part_b is None:
-                obstacle = obstacles.get(b.get_value())
+                obstacle = obstacles.get(key_b)
                 if obstacle is None:
                     continue
-                robot_id, obstacle_id, part = a, b, part_a
+                robot_id, obstacle_id, part, keys = a, b, part_a, (key_a, key_b)
                 p_GC, n = pair.p_ACa, nhat
             else:
                 distance = pair.distance
@@ -264,6 +299,7 @@ class AvoidStaticObstacles(LeafSystem):
                     continue
                 prox.self_distance.append(distance)
                 prox.self_ids.append((a, b))
+                self_keys.append((key_a, key_b))
                 prox.self_parts.append((part_a, part_b))
                 prox.self_points.append((pair.p_ACa, pair.p_BCb))
                 prox.self_normal.append(nhat)
@@ -278,6 +314,10 @@ class AvoidStaticObstacles(LeafSystem):
             prox.obstacle.append(obstacle)
             prox.p_GC.append(p_GC)
             prox.n_away.append(n)
+            robot_keys.append(keys[0])
+            obstacle_keys.append(keys[1])
+        prox._robot_keys, prox._obstacle_keys = robot_keys, obstacle_keys
+        prox._self_keys = self_keys
         output.set_value(prox)
 
     def _calc_clearance(self, context, output):
@@ -295,15 +335,16 @@ class AvoidStaticObstacles(LeafSystem):
         rows = (body, p_BP, force, torque)
         steer_by_source: dict[str, float] = {}
         profile, infos, sources = self._profile, self._infos, self._source_keys
+        robot_keys, obstacle_keys = prox.robot_keys(), prox.obstacle_keys()
         for k, distance in enumerate(prox.distance):
-            gid = prox.robot_id[k]
-            info = infos[gid.get_value()]
+            robot_key = robot_keys[k]
+            info = infos[robot_key]
             magnitude = profile(distance) * scale
             if magnitude == 0.0:
                 continue
             nx, ny, nz = prox.n_away[k].tolist()
             f = (magnitude * nx, magnitude * ny, magnitude * nz)
-            key = sources[prox.obstacle_id[k].get_value()]
+            key = sources[obstacle_keys[k]]
             source.append(key)
             if info.kind == "joint":
                 body.append(info.body)
@@ -313,7 +354,8 @@ class AvoidStaticObstacles(LeafSystem):
             else:
                 if query is None:
                     query = self._query_port.EvalAbstract(context).get_value()
-                limb_wrench(query, info, gid, prox.p_GC[k], f, rows)
+                R_WG = prox.rotation(query, prox.robot_id[k], robot_key)
+                limb_wrench(R_WG, info, prox.p_GC[k], f, rows)
             if info.body == self._base_body and (nx or ny):
                 if steer_angle is None:
                     steer_angle = self._position_port.Eval(context)[self._i_steer]

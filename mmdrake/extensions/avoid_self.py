@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import QueryObject
 from pydrake.systems.framework import LeafSystem
@@ -38,7 +39,7 @@ class AvoidSelf(LeafSystem):
         super().__init__()
         self._profile = RepulsionProfile("linear", gain=gain, influence=INFLUENCE,
                                          margin=SELF_MARGIN)
-        self._infos = dict(robot_geometries)
+        self._infos = {gid.get_value(): info for gid, info in robot_geometries.items()}
         self._query_port = self.DeclareAbstractInputPort(
             "query", AbstractValue.Make(QueryObject()))
         self._proximity_port = self.DeclareAbstractInputPort(
@@ -56,16 +57,22 @@ class AvoidSelf(LeafSystem):
         query = self._query_port.EvalAbstract(context).get_value()
         body, p_BP, force, torque, source = [], [], [], [], []
         rows = (body, p_BP, force, torque)
+        keys = prox.self_keys()
         for k, distance in enumerate(prox.self_distance):
             magnitude = scale * self._profile(distance)
             if magnitude == 0.0:
                 continue
             a, b = prox.self_ids[k]
+            key_a, key_b = keys[k]
             f = magnitude * prox.self_normal[k]
             p_A, p_B = prox.self_points[k]
-            limb_wrench(query, self._infos[a], a, p_A, f, rows)
-            limb_wrench(query, self._infos[b], b, p_B, -f, rows)
+            limb_wrench(prox.rotation(query, a, key_a), self._infos[key_a], p_A, f, rows)
+            limb_wrench(prox.rotation(query, b, key_b), self._infos[key_b], p_B, -f, rows)
             name = "self:{}-{}".format(*prox.self_parts[k])
             source += [name, name]
-        output.set_value(PseudoWrenches(body=body, p_BP=p_BP, force=force,
-                                        torque=torque, source=source))
+        if not body:
+            output.set_value(NO_WRENCHES)
+            return
+        output.set_value(PseudoWrenches.of(
+            np.array(body, dtype=np.int64), np.array(p_BP), np.array(force),
+            np.array(torque), source))

@@ -122,14 +122,16 @@ class Sliding(LeafSystem):
         self.DeclareVectorOutputPort("base_pseudo_forces", BasicVector(3), self._calc)
 
     def slide(self, fx: float, fy: float, prox: Proximity) -> tuple[float, float]:
-        for i, d in enumerate(prox.distance):
-            if prox.robot_id[i].get_value() not in self._base_keys:
+        base_keys = self._base_keys
+        for i, key in enumerate(prox.robot_keys()):
+            if key not in base_keys:
                 continue
-            n = prox.n_away[i]
-            norm = math.hypot(n[0], n[1])
+            d = prox.distance[i]
+            n0, n1, _ = prox.n_away[i].tolist()
+            norm = math.hypot(n0, n1)
             if norm < 1e-9:
                 continue
-            nx, ny = n[0] / norm, n[1] / norm
+            nx, ny = n0 / norm, n1 / norm
             into = fx * nx + fy * ny
             if into < 0:
                 w = min(1.0, max(0.0, (self._range - d) / (self._range - self._margin)))

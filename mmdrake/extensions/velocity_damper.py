@@ -91,12 +91,12 @@ class VelocityDamper(LeafSystem):
         return v
 
     def _point_velocities(self, points, v) -> list[list[float]]:
-        """World velocities (3 floats each) of robot points, each (geometry id, point
-        in the geometry's frame), with one Jacobian call per body."""
+        """World velocities (3 floats each) of robot points, each (geometry id
+        value, point in the geometry's frame), with one Jacobian call per body."""
         groups: dict[int, tuple[list, list]] = {}
         geometries = self._geometries
-        for n, (gid, p_GC) in enumerate(points):
-            info = geometries[gid.get_value()]
+        for n, (key, p_GC) in enumerate(points):
+            info = geometries[key]
             group = groups.get(info.body)
             if group is None:
                 group = groups[info.body] = ([], [])
@@ -121,8 +121,8 @@ class VelocityDamper(LeafSystem):
         self._kin.set(q)
         v = self.generalized_velocities(q, rates)
         n = len(prox.distance)
-        points = list(zip(prox.robot_id, prox.p_GC, strict=True))
-        for (a, b), (p_A, p_B) in zip(prox.self_ids, prox.self_points, strict=True):
+        points = list(zip(prox.robot_keys(), prox.p_GC, strict=True))
+        for (a, b), (p_A, p_B) in zip(prox.self_keys(), prox.self_points, strict=True):
             points += [(a, p_A), (b, p_B)]
         velocity = self._point_velocities(points, v)
         k = 1.0
@@ -134,7 +134,7 @@ class VelocityDamper(LeafSystem):
                 allowed = max(0.0, self._rate * (d - self._margin))
                 if obstacle_velocities is not None:
                     allowed = max(0.0, allowed - self._approach(
-                        prox.obstacle_id[i], prox.n_away[i], obstacle_velocities))
+                        prox.obstacle_keys()[i], prox.n_away[i], obstacle_velocities))
                 k = min(k, allowed / closing)
         for i, d in enumerate(prox.self_distance):
             nx, ny, nz = prox.self_normal[i].tolist()
@@ -145,10 +145,10 @@ class VelocityDamper(LeafSystem):
                 k = min(k, allowed / closing)
         return k
 
-    def _approach(self, obstacle_id, n_away, velocities) -> float:
-        """A moving obstacle's speed toward the robot along the pair's normal (0
-        for a static one)."""
-        i = self._moving.get(obstacle_id.get_value())
+    def _approach(self, obstacle_key: int, n_away, velocities) -> float:
+        """A moving obstacle's (id value `obstacle_key`) speed toward the robot
+        along the pair's normal (0 for a static one)."""
+        i = self._moving.get(obstacle_key)
         if i is None:
             return 0.0
         return float(np.dot(n_away, velocities[3 * i:3 * i + 3]))

@@ -48,6 +48,8 @@ from mmdrake.pilot.tuck import span_at
 
 _SETTINGS = ("noise_gain", "avoid_past_gain", "goal_scale", "circulation_scale",
              "repulsion_scale", "unwind")
+_STAGES = tuple(Stage)  # by value: the stages are numbered 0, 1, ...
+assert all(stage == i for i, stage in enumerate(_STAGES))
 
 
 class Pilot(LeafSystem):
@@ -138,6 +140,9 @@ class Pilot(LeafSystem):
         self._plans = Plans(goal, None if search else plan, navigator, search=search,
                             final=final, gaps=gaps)
         self._final = final
+        # Each stage's settings, fixed at construction (read at every step).
+        self._settings = tuple(schema_settings(stage, final is not None)
+                               for stage in _STAGES)
         self._i_arm = robot.arm_q
         self._plans.prepare()
         self._state = self.DeclareDiscreteState(PilotState().to_vector())
@@ -188,7 +193,7 @@ class Pilot(LeafSystem):
         return context.get_abstract_state(int(self._events)).get_value()
 
     def _stage(self, context) -> Stage:
-        return Stage(int(context.get_discrete_state(self._state).get_value()[0]))
+        return _STAGES[int(context.get_discrete_state(self._state).GetAtIndex(0))]
 
     def _reading(self, context) -> Reading:
         q = self._position_port.Eval(context)
@@ -229,16 +234,13 @@ class Pilot(LeafSystem):
 
     def _setting(self, name: str):
         """The calc of the output `name`, one of the stage's SchemaSettings."""
-        final = self._final is not None
-
         def calc(context, output):
-            output.SetAtIndex(0, getattr(schema_settings(self._stage(context), final),
-                                         name))
+            output.SetAtIndex(0, getattr(self._settings[self._stage(context)], name))
         return calc
 
     def _calc_waypoint(self, context, output):
         # Off a route (gain 0) the schema reads nothing else: no state to build.
-        gain = schema_settings(self._stage(context), self._final is not None).waypoint_gain
+        gain = self._settings[self._stage(context)].waypoint_gain
         if gain == 0.0:
             output.SetFromVector([0.0, 0.0, 0.0])
             return
