@@ -26,6 +26,10 @@ PATH_STRIDE = 25          # keep every 25th base position of a run for the plots
 TIMING_KEYS = ("wall_time", "sim_wall_s", "rtf", "step_median_s", "step_p99_s",
                "step_max_s", "steps_over_period")
 CONNECT_TIMEOUT = "10s"   # to reach a Dask scheduler
+# Runs a worker process makes before it is replaced: pydrake keeps part of every
+# diagram with Python systems alive (about 1 MB a run after `release()`), so a
+# long suite would otherwise grow each worker without bound.
+RUNS_PER_PROCESS = 100
 
 
 @dataclasses.dataclass(frozen=True)
@@ -224,7 +228,8 @@ def _map_local(tasks, workers: int, progress):
         return out
     results = [None] * len(tasks)
     ctx = multiprocessing.get_context("spawn")
-    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
+                                  max_tasks_per_child=RUNS_PER_PROCESS)
     try:
         futures = {pool.submit(run_scene, t): i for i, t in enumerate(tasks)}
         for done, fut in enumerate(cf.as_completed(futures), start=1):
