@@ -175,3 +175,42 @@ def test_pseudo_wrenches_of_takes_arrays_as_they_are():
     assert w.body is body and w.force.shape == (1, 3) and w.steer == 0.5
     assert dict(w.steer_by_source) == {} and not w.halt
     assert len(NO_WRENCHES) == 0
+
+
+def test_a_proximitys_ids_and_rotations_are_read_once_and_shared():
+    """The pairs' id values come with the Proximity (or are read once on demand),
+    and a limb's rotation is read from the query once however many systems and
+    pairs ask: the same values SceneGraph gives."""
+    built = build_diagram(scenes.make_scene(15, 5, "floor"))
+    simulator = Simulator(built.diagram)
+    simulator.Initialize()
+    avoid = next(s for s in built.diagram.GetSystems()
+                 if type(s).__name__ == "AvoidStaticObstacles")
+    for _ in range(300):  # on until the arm is near an obstacle
+        simulator.AdvanceTo(simulator.get_context().get_time() + 0.01)
+        context = avoid.GetMyContextFromRoot(simulator.get_context())
+        prox = avoid.GetOutputPort("proximity").Eval(context)
+        if len(prox) >= 2 and prox.self_ids:
+            break
+    assert len(prox) >= 2 and prox.self_ids
+    assert prox.robot_keys() == [g.get_value() for g in prox.robot_id]
+    assert prox.obstacle_keys() == [g.get_value() for g in prox.obstacle_id]
+    assert prox.self_keys() == [(a.get_value(), b.get_value()) for a, b in prox.self_ids]
+
+    class Counting:
+        def __init__(self, query):
+            self.query, self.calls = query, 0
+
+        def GetPoseInWorld(self, gid):
+            self.calls += 1
+            return self.query.GetPoseInWorld(gid)
+
+    query = avoid.GetInputPort("query").Eval(context)
+    counting = Counting(query)
+    fresh = type(prox)()  # an empty cache: the first read goes to the query
+    gid, key = prox.robot_id[0], prox.robot_keys()[0]
+    first = fresh.rotation(counting, gid, key)
+    again = fresh.rotation(counting, gid, key)
+    assert counting.calls == 1 and again is first
+    np.testing.assert_array_equal(first.matrix(),
+                                  query.GetPoseInWorld(gid).rotation().matrix())
