@@ -214,3 +214,22 @@ def test_a_proximitys_ids_and_rotations_are_read_once_and_shared():
     assert counting.calls == 1 and again is first
     np.testing.assert_array_equal(first.matrix(),
                                   query.GetPoseInWorld(gid).rotation().matrix())
+
+
+def test_a_pilot_check_computes_its_transition_once(monkeypatch):
+    """Drake asks for a check's transition for the events and again for the
+    state: the stage machine runs once a check."""
+    from mmdrake.pilot import supervisor
+
+    calls = []
+    original = supervisor.step
+
+    def counted(state, reading, rules, plans):
+        calls.append(reading.time)
+        return original(state, reading, rules, plans)
+
+    monkeypatch.setattr(supervisor, "step", counted)
+    built = build_diagram(scenes.make_scene(5, 3, "floor"))
+    result = simulate(built)
+    assert built.pilot is not None and result.report["steps"] > 100
+    assert len(calls) > 10 and len(calls) == len(set(calls))

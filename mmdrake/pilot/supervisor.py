@@ -140,6 +140,7 @@ class Pilot(LeafSystem):
         self._plans = Plans(goal, None if search else plan, navigator, search=search,
                             final=final, gaps=gaps)
         self._final = final
+        self._last_transition = None
         # Each stage's settings, fixed at construction (read at every step).
         self._settings = tuple(schema_settings(stage, final is not None)
                                for stage in _STAGES)
@@ -214,8 +215,15 @@ class Pilot(LeafSystem):
                        approach_offset=approach, threat=float(self._threat.value(context)))
 
     def _transition(self, context):
-        return step(self.state(context), self._reading(context), self._rules,
-                    self._plans)
+        # Drake asks for a check's transition twice (the events' update, then the
+        # state's) from the same state and reading: the second is the first's.
+        state, reading = self.state(context), self._reading(context)
+        last = self._last_transition
+        if last is not None and last[0] == state and last[1] == reading:
+            return last[2]
+        new = step(state, reading, self._rules, self._plans)
+        self._last_transition = (state, reading, new)
+        return new
 
     def _update(self, context, discrete_state):
         new, _ = self._transition(context)
