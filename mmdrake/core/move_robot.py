@@ -92,40 +92,36 @@ class MoveRobot(LeafSystem):
         """tau = sum_k J_k^T f_k over every wrench of `bundles`, in their order.
 
         Wrenches on one body share one Jacobian call: its points' translational
-        Jacobians stacked (3k x nv) and, when a torque acts, its angular Jacobian.
+        Jacobians stacked (3k x nv) and, when a torque acts, its angular Jacobian
+        (the body's torques summed in floats, in order: numpy's sum over rows).
         """
         self._kin.set(q)
         tau = np.zeros(self._robot.nv)
-        groups: dict[int, tuple[list, list, list]] = {}
+        groups: dict[int, list] = {}
         for w in bundles:
-            p_BP, force, torque = w.p_BP, w.force, w.torque
+            points, forces, torques = w.p_BP.tolist(), w.force.tolist(), w.torque.tolist()
             for k, b in enumerate(w.body.tolist()):
                 g = groups.get(b)
                 if g is None:
-                    g = groups[b] = ([], [], [])
-                g[0].append(p_BP[k])
-                g[1].append(force[k])
-                g[2].append(torque[k])
+                    groups[b] = [[points[k]], forces[k], torques[k]]
+                    continue
+                g[0].append(points[k])
+                g[1] = g[1] + forces[k]
+                t, u = g[2], torques[k]
+                g[2] = [t[0] + u[0], t[1] + u[1], t[2] + u[2]]
         if not groups:
             return tau
         kV = JacobianWrtVariable.kV
         context, plant, world = self._kin.context, self._plant, self._world
-        for b, (points, forces, torques) in groups.items():
+        for b, (points, forces, torque) in groups.items():
             frame = self._frames[b]
-            if len(points) == 1:
-                Jv = plant.CalcJacobianTranslationalVelocity(
-                    context, kV, frame, points[0], world, world)
-                tau += forces[0] @ Jv
-                torque = torques[0]
-            else:
-                Jv = plant.CalcJacobianTranslationalVelocity(
-                    context, kV, frame, np.array(points).T, world, world)
-                tau += np.concatenate(forces) @ Jv
-                torque = np.array(torques).sum(axis=0)
-            t0, t1, t2 = torque.tolist()
-            if t0 or t1 or t2:
+            p_BP = points[0] if len(points) == 1 else np.array(points).T
+            Jv = plant.CalcJacobianTranslationalVelocity(context, kV, frame, p_BP,
+                                                         world, world)
+            tau += np.array(forces) @ Jv
+            if torque[0] or torque[1] or torque[2]:
                 Jw = plant.CalcJacobianAngularVelocity(context, kV, frame, world, world)
-                tau += torque @ Jw
+                tau += np.array(torque) @ Jw
         return tau
 
     def rate_pseudo_torques(self, q, wrenches: PseudoWrenches) -> np.ndarray:
