@@ -113,15 +113,17 @@ class Circulation(LeafSystem):
         if gain <= 0.0 or sense == 0.0:
             output.set_value(NO_WRENCHES)
             return
-        R = self._base_repulsion(self._proximity_port.EvalAbstract(context).get_value())
-        if not R.any():
+        rx, ry = self._base_repulsion(
+            self._proximity_port.EvalAbstract(context).get_value()).tolist()
+        if not (rx or ry):
             output.set_value(NO_WRENCHES)
             return
         scale = self._repulsion.value(context)
         steer_angle = self._position_port.Eval(context)[self._i_steer]
-        f = gain * scale * sense * np.array([-R[1], R[0], 0.0])
-        s = (self._steer_gain * math.hypot(f[0], f[1]) / self._profile.gain
-             * wrap_angle(math.atan2(f[1], f[0]) - steer_angle))
+        k = float(gain * scale * sense)
+        fx, fy = k * -ry, k * rx
+        s = (self._steer_gain * math.hypot(fx, fy) / self._profile.gain
+             * wrap_angle(math.atan2(fy, fx) - steer_angle))
         output.set_value(PseudoWrenches.of(
-            self._body, self._zero_row, f.reshape(1, 3), self._zero_row, self._source,
-            float(s), {"circulation": s}))
+            self._body, self._zero_row, np.array(((fx, fy, k * 0.0),)), self._zero_row,
+            self._source, float(s), {"circulation": s}))

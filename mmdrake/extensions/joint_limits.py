@@ -8,7 +8,7 @@ from pydrake.systems.framework import LeafSystem
 
 from mmdrake.core.optional_input import OptionalInput
 from mmdrake.core.pseudo_wrench import NO_WRENCHES, PseudoWrenches
-from mmdrake.core.robot import ARM_JOINTS, RobotModel
+from mmdrake.core.robot import ARM_JOINTS, RobotModel, rotate
 
 MARGIN = 0.35  # rad; the push acts within this distance of a limit
 
@@ -74,11 +74,14 @@ class AvoidJointLimits(LeafSystem):
             if push == 0.0:
                 continue
             self._kin.set(q)
-            a_W = frame.CalcRotationMatrixInWorld(self._kin.context).multiply(axis)
+            a_W = rotate(frame.CalcRotationMatrixInWorld(self._kin.context), axis)
             body += [child, parent]
             torque += [push * a_W, -push * a_W]
             source += [f"joint_limit:{name}"] * 2
         n = len(body)
-        output.set_value(PseudoWrenches(
-            body=body, p_BP=np.zeros((n, 3)), force=np.zeros((n, 3)), torque=torque,
-            source=source))
+        if not n:
+            output.set_value(NO_WRENCHES)
+            return
+        output.set_value(PseudoWrenches.of(
+            np.array(body, dtype=np.int64), np.zeros((n, 3)), np.zeros((n, 3)),
+            np.array(torque), source))

@@ -71,11 +71,13 @@ class PilotState:
 
     @classmethod
     def from_vector(cls, x) -> PilotState:
-        return cls(*(_CASTS[f.type](v) for f, v in zip(_FIELDS, x.tolist(), strict=True)))
+        return cls(*(cast(v) for cast, v in zip(_FIELD_CASTS, x.tolist(), strict=True)))
 
 
 _FIELDS = dataclasses.fields(PilotState)
 _CASTS = {"Stage": lambda v: Stage(int(v)), "int": int, "float": float}
+_FIELD_CASTS = tuple(_CASTS[f.type] for f in _FIELDS)
+INDEX_ENTRY = [f.name for f in _FIELDS].index("index")  # `index`'s place in the vector
 
 
 Transition = tuple[PilotState, tuple[PilotEvent, ...]]

@@ -35,6 +35,7 @@ from mmdrake.pilot.motion_plan import TimedMotion
 from mmdrake.pilot.navigator import Navigator
 from mmdrake.pilot.stages import ROUTE_LOOKAHEAD, aim, schema_settings, step
 from mmdrake.pilot.state import (
+    INDEX_ENTRY,
     FinalPose,
     PilotEvent,
     PilotState,
@@ -196,6 +197,10 @@ class Pilot(LeafSystem):
     def _stage(self, context) -> Stage:
         return _STAGES[int(context.get_discrete_state(self._state).GetAtIndex(0))]
 
+    def _index(self, context) -> int:
+        """The state's `index` (the timed motion's state last found nearest)."""
+        return int(context.get_discrete_state(self._state).GetAtIndex(INDEX_ENTRY))
+
     def _reading(self, context) -> Reading:
         q = self._position_port.Eval(context)
         bx, by = q[self._i_xy]
@@ -282,12 +287,11 @@ class Pilot(LeafSystem):
         if stage != Stage.TIMED and stage != Stage.TUCKED:
             output.SetFromVector([0.0, 0.0, 0.0])
             return
-        s = self.state(context)
         q = self._position_port.Eval(context)
         bx, by = q[self._i_xy]
         steer = q[self._i_steer]
         motion = self._plans.motion
-        i = nearest_state(motion, s.index, bx, by, steer)
+        i = nearest_state(motion, self._index(context), bx, by, steer)
         rate, speed = track_command(motion, i, bx, by, steer)
         output.SetFromVector([rate, speed, 1.0])
 
@@ -298,7 +302,7 @@ class Pilot(LeafSystem):
         final, stage = self._final, self._stage(context)
         if stage == Stage.TUCKED:
             span = span_at(self._plans.tuck_spans,
-                           float(self._plans.arc[self.state(context).index]))
+                           float(self._plans.arc[self._index(context)]))
             output.SetFromVector([0.0 if span is None else span[2], 0.0, 0.0, 0.0, 0.0])
             return
         if final is None:
