@@ -88,6 +88,23 @@ def joined(base_map: BaseMap, region: np.ndarray, start, margin: float) -> bool:
     return bool(np.isfinite(search.cost[i, j]))
 
 
+def joined_places(base_map: BaseMap, goal, start, margin: float) -> np.ndarray:
+    """The (x, y) centres of the cells of the goal's reach (`navigator.goal_region`,
+    no slack, the waist's whole range) that a way keeping more than `margin` (m)
+    of clearance on `base_map` joins to the base at `start` (as `joined`)."""
+    free = base_map.clearance > margin
+    i, j = base_map.index(*start[:2])
+    step = np.where(free, 1.0, np.inf)
+    step[i, j] = 1.0  # the base may start nearer than the margin
+    target = np.zeros(free.shape, dtype=bool)
+    target[i, j] = True
+    search = CostToGo(step, target, base_map.cell)
+    search.advance()
+    cells = goal_region(base_map, goal) & free & np.isfinite(search.cost)
+    ci, cj = np.nonzero(cells)
+    return np.column_stack((base_map.axis[ci], base_map.axis_y[cj]))
+
+
 def overhead_spans(motion, obstacles: Sequence, goal, waist_limit: float) -> tuple:
     """The spans (arc from, arc to, waist angle, what) of a TimedMotion whose base passes
     within OVERHEAD_NEAR of a hanging obstacle's footprint, widened by TUCK_AHEAD

@@ -137,7 +137,7 @@ class FinalPose:
     radius: float = 0.1  # m: the timed motion ends this near the approach (1.5x: done)
 
 
-PRESTART_PLAN = 10000  # (units of work): the timed motion's search before the start
+PRESTART_PLAN = 30000  # (units of work): the timed motion's search before the start
 PRESTART_NAV = 100000  # (cells): the navigator's cost-to-go relaxed before the start
 PLAN_BUDGET = 30  # (units of work): the timed motion's search at each check
 NAV_BUDGET = 8000  # (cells): the navigator's cost-to-go relaxed at each check

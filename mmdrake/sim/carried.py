@@ -36,21 +36,29 @@ def folded(arm):
     return out
 
 
-def carried_poses(robot, s: sc.Scenario):
+def carried_poses(robot, s: sc.Scenario, bases=None):
     """Collision-free final poses by inverse kinematics, one from each of up to
     FINAL_SEEDS seeds, whose arm unfolds clear at their place from their carry
-    pose (`feasibility.ReachProblem.unfolds`); each one's approach is its place."""
+    pose (`feasibility.ReachProblem.unfolds`); each one's approach is its place.
+    `bases`: the IK's guesses placed at these (x, y) (`ReachProblem.guesses`)."""
     problem = ReachProblem(sc.static_obstacles(s), s.room.size)
     idx = robot.q_index
     for seed in range(FINAL_SEEDS):
         q = problem.solve(s.goal, start=(s.start.base_x, s.start.base_y),
-                          clearance=FINAL_CLEARANCE, seed=seed)
+                          clearance=FINAL_CLEARANCE, seed=seed, bases=bases)
         if q is None:
             continue
         arm = arm_target(robot, q)
         if problem.unfolds(q, folded(arm), FINAL_CLEARANCE):
             base = (float(q[idx["base_x"]]), float(q[idx["base_y"]]))
             yield FinalPose(base, tuple(arm.tolist()), base, tuple(folded(arm).tolist()))
+
+
+def _joined_pose(poses, base_map, start, margin: float) -> FinalPose | None:
+    """The first of `poses` whose place (within CARRIED_TARGET) a way keeping
+    `margin` (m) on `base_map` joins to the start."""
+    return next((f for f in poses if joined(
+        base_map, base_region(base_map, f.base, CARRIED_TARGET), start, margin)), None)
 
 
 def carried_plan(robot, s: sc.Scenario, known, room: float, start, waist: float,
@@ -67,9 +75,14 @@ def carried_plan(robot, s: sc.Scenario, known, room: float, start, waist: float,
     poses = [] if sensed else list(carried_poses(robot, s))
     margins = (TIMED_MARGIN, carry.CARRY_MARGIN)
     for margin in margins:
-        final = next((f for f in poses if joined(
-            base_map, base_region(base_map, f.base, CARRIED_TARGET), start, margin)),
-            None)
+        final = _joined_pose(poses, base_map, start, margin)
+        if final is None and not sensed:
+            # None of the poses stands where the base gets: IK guesses from the
+            # places of the goal's reach that the base gets to.
+            places = carry.joined_places(base_map, s.goal, start, margin)
+            if len(places):
+                final = _joined_pose(list(carried_poses(robot, s, places)), base_map,
+                                     start, margin)
         if final is None:
             continue
         plan = plan_to_reach(known, room, s.goal, start, waist, carried=True,

@@ -72,10 +72,11 @@ class ReachProblem:
         self.plant.SetPositions(self.plant_context, np.asarray(q, dtype=float))
         return self.robot.tip_frame.CalcPoseInWorld(self.plant_context).translation()
 
-    def guesses(self, goal, start=None, tries: int = TRIES, seed: int = 0):
+    def guesses(self, goal, start=None, tries: int = TRIES, seed: int = 0, bases=None):
         """`tries` initial guesses (positions), seeded: the base on a ring round the
         goal within the arm's reach, the first toward `start` (x, y) when given, the
-        rest spread round; the waist pointed at the goal, the arm's bends drawn."""
+        rest spread round, or with `bases` (an array of (x, y)) at places drawn from
+        them; the waist pointed at the goal, the arm's bends drawn."""
         rng = np.random.default_rng(seed)
         goal = np.asarray(goal, dtype=float)
         first = (math.atan2(start[1] - goal[1], start[0] - goal[0]) if start is not None
@@ -89,6 +90,9 @@ class ReachProblem:
                 bearing += float(rng.uniform(-0.4, 0.4))
             near = min(BASE_RADIUS + 0.12, reach)
             r = float(rng.uniform(near, max(reach - 0.03, near)))
+            if bases is not None:
+                x, y = bases[int(rng.integers(len(bases)))] - goal[:2]
+                bearing, r = math.atan2(y, x), math.hypot(x, y)
             q = self.robot.default_positions()
             q[idx["base_x"]] = goal[0] + r * math.cos(bearing)
             q[idx["base_y"]] = goal[1] + r * math.sin(bearing)
@@ -99,11 +103,12 @@ class ReachProblem:
             out.append(q)
         return out
 
-    def ranked_guesses(self, goal, start=None, tries: int = TRIES, seed: int = 0):
+    def ranked_guesses(self, goal, start=None, tries: int = TRIES, seed: int = 0,
+                       bases=None):
         """The `tries` clearest of CANDIDATES x `tries` guesses (by SceneGraph's
         least distance at the guess, the drawing order breaking ties): in clutter
         most guesses put the base in an obstacle."""
-        drawn = self.guesses(goal, start, CANDIDATES * tries, seed)
+        drawn = self.guesses(goal, start, CANDIDATES * tries, seed, bases)
         clear = [min(self.min_distance(q), 1.0) for q in drawn]
         order = sorted(range(len(drawn)), key=lambda i: -clear[i])
         return [drawn[i] for i in order[:tries]]
@@ -131,12 +136,13 @@ class ReachProblem:
 
     def solve(self, goal, *, start=None, clearance: float = CLEARANCE,
               tolerance: float = TOLERANCE, tries: int = TRIES,
-              seed: int = 0) -> np.ndarray | None:
+              seed: int = 0, bases=None) -> np.ndarray | None:
         """A collision-free final pose with the tip on `goal` (positions, the plant's
-        order, which is the simulation's), or None when no guess led to one."""
+        order, which is the simulation's), or None when no guess led to one;
+        `bases`: the guesses' base places drawn from these (x, y) (`guesses`)."""
         goal = np.asarray(goal, dtype=float).reshape(3)
         ik, prog = self._program(goal, clearance, tolerance)
-        for guess in self.ranked_guesses(goal, start, tries, seed):
+        for guess in self.ranked_guesses(goal, start, tries, seed, bases):
             result = Solve(prog, guess)
             if not result.is_success():
                 continue

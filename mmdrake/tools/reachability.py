@@ -4,10 +4,13 @@ Cheap necessary conditions first: the goal at or above the lowest height the arm
 reaches without touching the base (`arm_reachable`: goals from 0.4 m are drawn, and
 below 0.445 m none is reachable contact-free), and some collision-free base
 position within the arm's reach of the goal connected to the start in the plane
-(`base_reachable`). Then the check itself: a collision-free final pose with the tip
-on the goal (`mmdrake.sim.feasibility`, inverse kinematics with a minimum-distance
-constraint), solved only when some obstacle comes within the robot's extent of the
-goal (without one, the two conditions suffice), once per scene.
+(`base_reachable`): inside the room, as the pilot's maps and the final pose keep
+it (the room has no walls, but its floor is the scene), and with the turret
+clear, the part of the robot above the base that no arm pose moves. Then the
+check itself: a collision-free final pose with the tip on the goal
+(`mmdrake.sim.feasibility`, inverse kinematics with a minimum-distance
+constraint), solved only when some obstacle comes within the robot's extent of
+the goal (without one, the two conditions suffice), once per scene.
 """
 
 from __future__ import annotations
@@ -18,13 +21,22 @@ import math
 
 import numpy as np
 
-from mmdrake.core.robot import BASE_RADIUS, MIN_CONTACT_FREE_GOAL_HEIGHT, REACH
+from mmdrake.core.robot import (
+    BASE_RADIUS,
+    MIN_CONTACT_FREE_GOAL_HEIGHT,
+    REACH,
+    SHOULDER_HEIGHT,
+)
 from mmdrake.pilot.navigator import BaseMap, footprint, goal_region
 from mmdrake.sim import config as sc
 from mmdrake.sim import feasibility
 
 # No part of a robot whose tip is on the goal is farther than this from it in the plane.
 ROBOT_EXTENT = REACH + BASE_RADIUS + 0.05  # m
+# The turret's column round the base's axis (the model's limb_turret) up to the
+# shoulder joint's top: above the base no arm pose is lower than this.
+TURRET_RADIUS = 0.09  # m
+TURRET_TOP = SHOULDER_HEIGHT + 0.07  # m
 _SHAPES = {"Sphere": sc.Sphere, "Box": sc.Box, "Cylinder": sc.Cylinder}
 
 
@@ -98,11 +110,16 @@ def reachable(data: dict) -> bool:
 
 def base_reachable(data: dict, cell: float = 0.05) -> bool:
     """Whether a collision-free base position within reach of the goal is connected
-    to the start (grid flood fill of the base's free space in the plane)."""
+    to the start (a flood fill over the 8-connected cells of the room, the pilot's
+    maps' extent and steps): the base's footprint clear of what reaches below its
+    top, and the turret's column (TURRET_RADIUS round the axis) of what reaches
+    below TURRET_TOP."""
     room = data["room"]["size"][0]
     cell = max(cell, room / 400)  # at most 400 x 400 cells
-    base_map = BaseMap(obstacles_of(data), -1.0, room + 1.0, cell)
-    free = base_map.clearance > 0
+    obstacles = obstacles_of(data)
+    base_map = BaseMap(obstacles, 0.0, room, cell)
+    turret = BaseMap(obstacles, 0.0, room, cell, top=TURRET_TOP)
+    free = (base_map.clearance > 0) & (turret.clearance > TURRET_RADIUS - BASE_RADIUS)
     near = goal_region(base_map, data["goal"])
     sx, sy = data["start"]["base_x"], data["start"]["base_y"]
     i, j = base_map.index(sx, sy)
@@ -114,6 +131,10 @@ def base_reachable(data: dict, cell: float = 0.05) -> bool:
         grown[:-1, :] |= reached[1:, :]
         grown[:, 1:] |= reached[:, :-1]
         grown[:, :-1] |= reached[:, 1:]
+        grown[1:, 1:] |= reached[:-1, :-1]
+        grown[:-1, :-1] |= reached[1:, 1:]
+        grown[1:, :-1] |= reached[:-1, 1:]
+        grown[:-1, 1:] |= reached[1:, :-1]
         grown &= free
         grown[i, j] = True
         if (grown & near).any():
