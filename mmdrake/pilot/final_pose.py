@@ -47,6 +47,8 @@ UNFOLD_NEAR = 0.03  # m: the arm unfolds once the base is this near the approach
 PLACE_PROGRESS = 0.005  # m: less progress of the base toward its place is none
 INSERT_SPEED = 0.3  # m/s: the base's top speed from the approach to the pose's place
 REACH_REPULSION = 0.1  # (factor): the repulsive fields in the last centimetres
+FALLBACK_NEAR = 1.0  # m: the pose in reserve handed over with the base this near it
+FALLBACK_WAIST = 1.5  # rad: the waist farther from the pose's at the motion's end: hand it
 
 _HELD = dict(goal_scale=0.0, circulation_scale=0.0, repulsion_scale=CONFIGURE_REPULSION,
              configuration_gain=CONFIGURE_GAIN)
@@ -58,12 +60,33 @@ FINAL_POSE_SETTINGS = {
 
 def place(stage: Stage, plans: Plans) -> tuple[float, float] | None:
     """Where the base is held (CONFIGURE: the approach; INSERT and REACH: the
-    pose's place), or None in any other stage."""
+    pose's place, the final pose's or the one in reserve), or None in any other
+    stage."""
+    pose = plans.final or plans.fallback
     if stage == Stage.CONFIGURE:
-        return plans.final.approach
+        return pose.approach
     if stage in (Stage.INSERT, Stage.REACH):
-        return plans.final.base
+        return pose.base
     return None
+
+
+def fallback_start(s: PilotState, r: Reading, plans: Plans,
+                   wound: bool = False) -> Transition | None:
+    """Once, with a pose in reserve (`plans.fallback`) whose place is within
+    FALLBACK_NEAR of the base: CONFIGURE with it (where the stalled reactive layer
+    would unwind the waist, take a route or escape). `wound` (the timed motion
+    done): only if the waist must turn the long way round to the goal's bearing
+    (`Reading.detour`) and is more than FALLBACK_WAIST from the pose's."""
+    pose = plans.fallback
+    if pose is None or s.fallbacks or math.hypot(
+            pose.base[0] - r.base[0], pose.base[1] - r.base[1]) > FALLBACK_NEAR:
+        return None
+    if wound and (not r.detour or abs(r.waist - pose.arm[0]) <= FALLBACK_WAIST):
+        return None
+    why = (f"the waist {abs(r.waist - pose.arm[0]):.2f} rad from the pose's" if wound
+           else f"no progress for the patience at {s.best:.2f} m from the goal")
+    return configure_start(dataclasses.replace(s, fallbacks=1), r,
+                           f"{why}: a collision-free pose in reserve among obstacles")
 
 
 def configure_start(s: PilotState, r: Reading, why: str) -> Transition:

@@ -46,6 +46,7 @@ from mmdrake.pilot.final_pose import (
     FINAL_POSE_SETTINGS,
     FINAL_POSE_STAGES,
     configure_start,
+    fallback_start,
 )
 from mmdrake.pilot.state import (
     PLAN_BUDGET,
@@ -157,20 +158,21 @@ def _nominal(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transitio
     if not _stalled(s, r, rules):
         return s, ()
     if (to := _start_unwind(s, r, rules)) is not None:
-        return to
+        return fallback_start(s, r, plans) or to
     if s.best < FINAL_RANGE:
         return _to(s, r.time, "final approach",
                    f"no progress for {rules.patience:.1f} s at {s.best:.2f} m from the "
                    f"goal: repulsive fields x{FINAL_REPULSION:g}, the damper keeps the "
                    "clearance", stage=Stage.FINAL, best_time=r.time)
-    return _start_route(s, r, rules, plans) or _stall_escape(s, r)
+    return (fallback_start(s, r, plans) or _start_route(s, r, rules, plans)
+            or _stall_escape(s, r))
 
 
 def _final(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:
     if not _stalled(s, r, rules):
         return s, ()
-    return (_start_unwind(s, r, rules) or _start_route(s, r, rules, plans)
-            or _stall_escape(s, r))
+    return (fallback_start(s, r, plans) or _start_unwind(s, r, rules)
+            or _start_route(s, r, rules, plans) or _stall_escape(s, r))
 
 
 def _stall_escape(s: PilotState, r: Reading) -> Transition:
@@ -285,9 +287,8 @@ def _route(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:
 
 
 def _timed(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:
-    """The timed motion: done once the base is within the arm's reach (less the
-    slack) or at its last state; the base is handed back to the schemas when it
-    stalls (an arm held against an obstacle stops the damper)."""
+    """The timed motion: done within the arm's reach (less the slack) or at its end;
+    the base handed back to the schemas on a stall (an arm on an obstacle stops it)."""
     t = r.time
     if r.threat > 0.0:
         return _to(s, t, "yield", f"a moving obstacle approaches (threat "
@@ -303,19 +304,20 @@ def _timed(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:
                                "pose's approach")
     if (math.hypot(plans.goal[0] - bx, plans.goal[1] - by) <= plans.reach
             or i >= len(plans.arc) - 1):
-        return _to(s, t, "route done", "the timed motion brought the base within the "
-                   "arm's reach of the goal", stage=Stage.NOMINAL, best=math.inf,
-                   best_time=t)
+        return fallback_start(s, r, plans, wound=True) or _to(
+            s, t, "route done", "the timed motion brought the base within the arm's "
+            "reach of the goal", stage=Stage.NOMINAL, best=math.inf, best_time=t)
     if remaining < s.route_best - ROUTE_PROGRESS:
         s = dataclasses.replace(s, route_best=float(remaining), route_time=t)
     if _route_stalled(s, r, rules) and plans.final is not None:
         return configure_start(s, r, f"no progress along the timed motion for "
                                f"{rules.patience:.1f} s, {remaining:.2f} m short")
     if _route_stalled(s, r, rules):
-        return _to(s, t, "route stalled", f"no progress along the timed motion, nor of "
-                   f"the end effector toward the goal, for {rules.patience:.1f} s: the "
-                   f"schemas take the base back, {remaining:.2f} m short of its end",
-                   stage=Stage.NOMINAL, best=math.inf, best_time=t)
+        return fallback_start(s, r, plans, wound=True) or _to(
+            s, t, "route stalled", f"no progress along the timed motion, nor of the end "
+            f"effector toward the goal, for {rules.patience:.1f} s: the schemas take "
+            f"the base back, {remaining:.2f} m short of its end", stage=Stage.NOMINAL,
+            best=math.inf, best_time=t)
     return _tuck_switch(s, t, plans)
 
 

@@ -65,6 +65,7 @@ class PilotState:
     glide_y: float = 0.0
     glide_time: float = 0.0  # s: when the waypoint moved
     index: int = 0  # the timed motion's state last found nearest the base
+    fallbacks: int = 0  # the pose in reserve handed to the arm (0 or 1)
 
     def to_vector(self) -> np.ndarray:
         return np.array([float(getattr(self, f.name)) for f in _FIELDS])
@@ -165,6 +166,7 @@ class Plans:
         self.goal = np.asarray(goal, dtype=float)
         self.search = search
         self.final = final
+        self.fallback = None  # a FinalPose in reserve (`final_pose.fallback_start`)
         self._gaps = gaps
         self._set_motion(motion)
         # The timed motion ends within the arm's reach of the goal, less the slack.

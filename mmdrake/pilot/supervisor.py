@@ -110,13 +110,15 @@ class Pilot(LeafSystem):
                  navigator: Callable[[], Navigator | None] | None = None,
                  motion_plan: Callable[[], TimedMotion | None] | None = None,
                  initial_events: Sequence[PilotEvent] = (),
-                 final: FinalPose | None = None, gaps=None,
+                 final: FinalPose | None = None, gaps=None, fallback=None,
                  waist_margin: float = 0.35, progress: float = 0.01,
                  check_period: float = 0.1, resume_progress: float = 0.25):
         """`config` has the four user fields (a PilotConfig, or any object with
         them); `motion_plan` (a TimedMotion, None, or a search with `advance`,
         as `motion_plan.ReachPlan`) is called here when `config.plan_first`, and
         `navigator` too (finished by its `advance` budgets, `state.Plans`);
+        `fallback`, a function of the motion planned before the start giving a pose
+        in reserve or None (`final_pose.fallback_start`), is called after it;
         `progress` (m) is the least gain in goal distance that counts,
         `waist_margin` (rad) how near its limit the waist counts as held there,
         `resume_progress` (m) the progress that ends the escapes far from the
@@ -140,6 +142,9 @@ class Pilot(LeafSystem):
         self._final = final
         self._i_arm = robot.arm_q
         self._plans.prepare()
+        if fallback is not None and final is None:
+            self._plans.fallback = fallback(self._plans.motion)
+        self._pose = final or self._plans.fallback  # the final pose's stages' pose
         self._state = self.DeclareDiscreteState(PilotState().to_vector())
         self._events = self.DeclareAbstractState(AbstractValue.Make(tuple(initial_events)))
         self._distance_port = self.DeclareVectorInputPort("goal_distance", 1)
@@ -172,6 +177,11 @@ class Pilot(LeafSystem):
             {self.abstract_state_ticket(self._events)})
 
     @property
+    def fallback(self) -> FinalPose | None:
+        """The pose in reserve (`final_pose.fallback_start`), or None."""
+        return self._plans.fallback
+
+    @property
     def planned_motion(self) -> TimedMotion | None:
         """The timed motion planned before the start (for the recording), or None."""
         return self._plans.motion
@@ -197,11 +207,10 @@ class Pilot(LeafSystem):
         detour = waist_detour(q[self._i_waist], math.atan2(dy, dx), self._waist_limit,
                               reach=arm_reach(*q[self._i_bend]))
         error = offset = approach = 0.0
-        if self._final is not None:
-            error = float(np.linalg.norm(np.asarray(self._final.arm) - q[self._i_arm]))
-            offset = math.hypot(self._final.base[0] - bx, self._final.base[1] - by)
-            approach = math.hypot(self._final.approach[0] - bx,
-                                  self._final.approach[1] - by)
+        if (pose := self._pose) is not None:
+            error = float(np.linalg.norm(np.asarray(pose.arm) - q[self._i_arm]))
+            offset = math.hypot(pose.base[0] - bx, pose.base[1] - by)
+            approach = math.hypot(pose.approach[0] - bx, pose.approach[1] - by)
         return Reading(time=context.get_time(),
                        goal_distance=float(self._distance_port.Eval(context)[0]),
                        base=(float(bx), float(by)), waist=float(q[self._i_waist]),
@@ -258,7 +267,7 @@ class Pilot(LeafSystem):
         """`tracking.track_command` at the timed motion's state nearest the base
         while it is driven, zero rates while it is planned, else zeros."""
         stage = self._stage(context)
-        held = place(stage, self._plans) if self._final is not None else None
+        held = place(stage, self._plans) if self._pose is not None else None
         if held is not None:
             q = self._position_port.Eval(context)
             bx, by = q[self._i_xy]
@@ -285,7 +294,7 @@ class Pilot(LeafSystem):
         """The final pose's arm joints, its carry pose in stage TIMED and in CONFIGURE
         until the base is at the approach; zeros without;
         in stage TUCKED the arm upright, the waist at the gap's span's angle."""
-        final, stage = self._final, self._stage(context)
+        final, stage = self._pose, self._stage(context)
         if stage == Stage.TUCKED:
             span = span_at(self._plans.tuck_spans,
                            float(self._plans.arc[self.state(context).index]))
@@ -301,8 +310,8 @@ class Pilot(LeafSystem):
     def _away(self, context) -> bool:
         """Whether the base is farther than UNFOLD_NEAR from the final pose's approach."""
         bx, by = self._position_port.Eval(context)[self._i_xy]
-        return math.hypot(self._final.approach[0] - bx,
-                          self._final.approach[1] - by) > UNFOLD_NEAR
+        return math.hypot(self._pose.approach[0] - bx,
+                          self._pose.approach[1] - by) > UNFOLD_NEAR
 
     def _calc_failed(self, context, output):
         output.SetAtIndex(0, 1.0 if self._stage(context) == Stage.FAILED else 0.0)

@@ -26,6 +26,7 @@ from pydrake.solvers import Solve
 from pydrake.systems.framework import DiagramBuilder
 
 from mmdrake.core.robot import BASE_RADIUS, RobotModel, add_robot, horizontal_reach
+from mmdrake.pilot.navigator import footprint
 from mmdrake.sim import config as sc
 from mmdrake.sim.world import add_obstacles, self_pair_filter
 
@@ -113,13 +114,17 @@ class ReachProblem:
         order = sorted(range(len(drawn)), key=lambda i: -clear[i])
         return [drawn[i] for i in order[:tries]]
 
-    def _program(self, goal, clearance: float, tolerance: float):
+    def _program(self, goal, clearance: float, tolerance: float, within=None):
         ik = InverseKinematics(self.plant, self.plant_context, with_joint_limits=True)
         q = ik.q()
         idx = self.robot.q_index
         prog = ik.get_mutable_prog()
-        for name, side in (("base_x", self.room[0]), ("base_y", self.room[1])):
-            prog.AddBoundingBoxConstraint(BASE_RADIUS, side - BASE_RADIUS, q[idx[name]])
+        for k, (name, side) in enumerate((("base_x", self.room[0]),
+                                          ("base_y", self.room[1]))):
+            lo, hi = BASE_RADIUS, side - BASE_RADIUS
+            if within is not None:  # the base in the square (x, y) +- r
+                lo, hi = max(lo, within[k] - within[2]), min(hi, within[k] + within[2])
+            prog.AddBoundingBoxConstraint(lo, hi, q[idx[name]])
         prog.AddBoundingBoxConstraint(0.0, 0.0, q[idx["steer"]])
         ik.AddPositionConstraint(self.robot.tip_frame, np.zeros(3),
                                  self.plant.world_frame(), goal - tolerance,
@@ -136,12 +141,13 @@ class ReachProblem:
 
     def solve(self, goal, *, start=None, clearance: float = CLEARANCE,
               tolerance: float = TOLERANCE, tries: int = TRIES,
-              seed: int = 0, bases=None) -> np.ndarray | None:
+              seed: int = 0, bases=None, within=None) -> np.ndarray | None:
         """A collision-free final pose with the tip on `goal` (positions, the plant's
         order, which is the simulation's), or None when no guess led to one;
-        `bases`: the guesses' base places drawn from these (x, y) (`guesses`)."""
+        `bases`: the guesses' base places drawn from these (x, y) (`guesses`);
+        `within` (x, y, r): the base kept within r of (x, y) along each axis."""
         goal = np.asarray(goal, dtype=float).reshape(3)
-        ik, prog = self._program(goal, clearance, tolerance)
+        ik, prog = self._program(goal, clearance, tolerance, within)
         for guess in self.ranked_guesses(goal, start, tries, seed, bases):
             result = Solve(prog, guess)
             if not result.is_success():
@@ -207,6 +213,21 @@ class ReachProblem:
                 if carry is None or self._unfolds_at(q, start, carry, clearance):
                     return (float(start[0]), float(start[1])), True
         return (float(best[0]), float(best[1])), False
+
+
+def near_goal(obstacles: Sequence[sc.Obstacle], goal, extent: float) -> bool:
+    """Whether some obstacle's footprint (at any height) comes within `extent` (m)
+    of the goal in the plane."""
+    gx, gy = goal[:2]
+    for ob in obstacles:
+        kind, x, y, ext = footprint(ob.shape, ob.position, top=math.inf)
+        if kind == "circle":
+            gap = math.hypot(gx - x, gy - y) - ext
+        else:
+            gap = math.hypot(max(abs(gx - x) - ext[0], 0.0), max(abs(gy - y) - ext[1], 0.0))
+        if gap < extent:
+            return True
+    return False
 
 
 def final_configuration(obstacles: Sequence[sc.Obstacle], goal, *, room=(8.0, 8.0),

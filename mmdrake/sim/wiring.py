@@ -48,6 +48,7 @@ from mmdrake.sim import config as sc
 from mmdrake.sim import sensing
 from mmdrake.sim.carried import FINAL_CLEARANCE, FINAL_SEEDS, carried_plan, folded
 from mmdrake.sim.dynamics import DynamicRobot
+from mmdrake.sim.fallback_pose import fallback_pose
 from mmdrake.sim.feasibility import ReachProblem
 from mmdrake.sim.world import World
 
@@ -227,13 +228,14 @@ class Wiring:
             motion_plan=lambda: plan or plan_to_reach(
                 known, room, s.goal, start, waist, base_target=target, carried=False),
             initial_events=tuple(self.pilot_events), waist_margin=JOINT_LIMIT_MARGIN,
-            final=final, gaps=gaps),
+            final=final, gaps=gaps, fallback=None if self.sensed or final is not None
+            else fallback_pose(robot, s, known)),
             "pilot", goal_distance=self.out("move_to_goal", "goal_distance"),
             position=self.position)
         steer = s.controller.move_to_goal.steer_gain
         self.add_schema(MoveToWaypoint(robot, steer_gain=steer), "move_to_waypoint",
                         position=self.position, waypoint=pilot.GetOutputPort("waypoint"))
-        if final is not None or fps or carried:
+        if final is not None or fps or carried or pilot.fallback is not None:
             self.add_schema(MoveToConfiguration(robot, gain=CONFIGURE_GAIN),
                             "move_to_configuration", position=self.position,
                             target=pilot.GetOutputPort("configuration"),

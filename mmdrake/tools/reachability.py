@@ -27,7 +27,7 @@ from mmdrake.core.robot import (
     REACH,
     SHOULDER_HEIGHT,
 )
-from mmdrake.pilot.navigator import BaseMap, footprint, goal_region
+from mmdrake.pilot.navigator import BaseMap, goal_region
 from mmdrake.sim import config as sc
 from mmdrake.sim import feasibility
 
@@ -62,16 +62,7 @@ def arm_reachable(data: dict) -> bool:
 def near_goal(data: dict) -> bool:
     """Whether some obstacle's footprint (at any height) comes within ROBOT_EXTENT of
     the goal in the plane: only then can an obstacle rule out every final pose."""
-    gx, gy = data["goal"][:2]
-    for ob in obstacles_of(data):
-        kind, x, y, ext = footprint(ob.shape, ob.position, top=math.inf)
-        if kind == "circle":
-            gap = math.hypot(gx - x, gy - y) - ext
-        else:
-            gap = math.hypot(max(abs(gx - x) - ext[0], 0.0), max(abs(gy - y) - ext[1], 0.0))
-        if gap < ROBOT_EXTENT:
-            return True
-    return False
+    return feasibility.near_goal(obstacles_of(data), data["goal"], ROBOT_EXTENT)
 
 
 def final_pose(data: dict) -> np.ndarray | None:
