@@ -10,7 +10,8 @@ from mmdrake.pilot.navigator import BaseMap
 from mmdrake.pilot.state import PRESTART_PLAN
 from mmdrake.sim import config as sc
 from mmdrake.sim.builder import build_diagram
-from mmdrake.sim.carried import carried_plan
+from mmdrake.sim.carried import CARRIED_TARGET, carried_plan
+from mmdrake.sim.session import run_scenario
 from mmdrake.tools import reachability, scenes
 
 WAIST = 3.054 - 0.35  # the pilot's waist limit (the joint's, less the joint-limit margin)
@@ -89,5 +90,12 @@ def test_a_carried_final_pose_where_the_base_gets_to():
                                WAIST, events)
     assert final is not None and plan.motion is not None
     end = plan.motion.states[-1, :2]
-    assert np.hypot(*(end - final.base)) <= 0.25
+    assert np.hypot(*(end - final.base)) <= CARRIED_TARGET
     assert [e.action for e in events] == ["final pose"]
+
+
+def test_a_carried_final_pose_in_a_tight_place_is_driven_to():
+    # Held-out seed 119 (K = 20): the pose's place is 2-3 cm clear of the obstacles
+    # round it; a motion ending 0.24 m short left the base stuck on the way in.
+    r = run_scenario(scenes.make_scene(119, 20, "clutter"))
+    assert r.status == "reached" and r.report["min_clearance"] > 0.0

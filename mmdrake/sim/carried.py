@@ -24,7 +24,7 @@ from mmdrake.sim import config as sc
 from mmdrake.sim.feasibility import ReachProblem
 
 CARRIED_PRESTART = 60000  # (units of work): the carried motion's search before the start
-CARRIED_TARGET = 0.25  # m: the carried motion ends this near its final pose's place
+CARRIED_TARGET = 0.1  # m: the carried motion ends this near its final pose's place
 FINAL_CLEARANCE = 0.03  # m: the final pose's clearance from every shape (the damper's room)
 FINAL_SEEDS = 4  # (count): IK seeds tried for a final pose
 
