@@ -74,15 +74,13 @@ def carried_plan(robot, s: sc.Scenario, known, room: float, start, waist: float,
     base_map = CarryMap(known, 0.0, room)
     poses = [] if sensed else list(carried_poses(robot, s))
     margins = (TIMED_MARGIN, carry.CARRY_MARGIN)
+    if poses and _joined_pose(poses, base_map, start, margins[-1]) is None:
+        # None of the poses stands where the base gets: IK guesses from the places
+        # of the goal's reach that the base gets to (once, at the wider margin).
+        places = carry.joined_places(base_map, s.goal, start, margins[-1])
+        poses += list(carried_poses(robot, s, places)) if len(places) else []
     for margin in margins:
         final = _joined_pose(poses, base_map, start, margin)
-        if final is None and not sensed:
-            # None of the poses stands where the base gets: IK guesses from the
-            # places of the goal's reach that the base gets to.
-            places = carry.joined_places(base_map, s.goal, start, margin)
-            if len(places):
-                final = _joined_pose(list(carried_poses(robot, s, places)), base_map,
-                                     start, margin)
         if final is None:
             continue
         plan = plan_to_reach(known, room, s.goal, start, waist, carried=True,

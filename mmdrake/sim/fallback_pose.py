@@ -18,11 +18,13 @@ from mmdrake.core.robot import BASE_RADIUS, REACH
 from mmdrake.extensions.move_to_configuration import arm_target
 from mmdrake.pilot.state import FinalPose
 from mmdrake.sim import config as sc
-from mmdrake.sim.carried import FINAL_CLEARANCE, FINAL_SEEDS, folded
+from mmdrake.sim.carried import FINAL_CLEARANCE, folded
 from mmdrake.sim.feasibility import ReachProblem, near_goal
 
 FALLBACK_RADIUS = 0.15  # m: the pose's base this near the timed motion's end (each axis)
 GOAL_EXTENT = REACH + BASE_RADIUS + 0.05  # m: obstacles this near the goal: a pose kept
+FALLBACK_SEEDS = 2  # (count): IK seeds tried (a goal no pose reaches costs every solve)
+FALLBACK_TRIES = 3  # (count): initial guesses solved from per seed
 
 
 def fallback_pose(robot, s: sc.Scenario, known):
@@ -38,9 +40,10 @@ def fallback_pose(robot, s: sc.Scenario, known):
         problem = ReachProblem(known, s.room.size)
         end = motion.states[-1, :2]
         idx = robot.q_index
-        for seed in range(FINAL_SEEDS):
+        for seed in range(FALLBACK_SEEDS):
             q = problem.solve(s.goal, clearance=FINAL_CLEARANCE, seed=seed,
-                              bases=[end], within=(*end, FALLBACK_RADIUS))
+                              tries=FALLBACK_TRIES, bases=[end],
+                              within=(*end, FALLBACK_RADIUS))
             if q is None:
                 continue
             arm = arm_target(robot, q)
