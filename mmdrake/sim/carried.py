@@ -68,9 +68,11 @@ def carried_plan(robot, s: sc.Scenario, known, room: float, start, waist: float,
     the start for up to CARRIED_PRESTART units each (None: none found a motion,
     the pilot plans as without hanging obstacles): to the place (within
     CARRIED_TARGET) of the first of `carried_poses` that a way keeping
-    TIMED_MARGIN, else carry.CARRY_MARGIN, on the CarryMap joins to the start;
-    else to the goal's reach, at the same margins. The decision is added to
-    `events`. `sensed`: no final pose (the obstacles are not all known)."""
+    TIMED_MARGIN, else carry.CARRY_MARGIN, on the CarryMap joins to the start
+    (where the IK finds poses but none joined, more guessed from the places of
+    the goal's reach the base gets to, `carry.joined_places`); else to the goal's
+    reach, at the same margins. The decision is added to `events`. `sensed`: no
+    final pose (the obstacles are not all known)."""
     base_map = CarryMap(known, 0.0, room)
     poses = [] if sensed else list(carried_poses(robot, s))
     margins = (TIMED_MARGIN, carry.CARRY_MARGIN)
