@@ -24,7 +24,7 @@ from mmdrake.sim import config as sc
 from mmdrake.sim.feasibility import ReachProblem
 
 CARRIED_PRESTART = 60000  # (units of work): the carried motion's search before the start
-CARRIED_TARGET = 0.25  # m: the carried motion ends this near its final pose's place
+CARRIED_TARGET = 0.1  # m: the carried motion ends this near its final pose's place
 FINAL_CLEARANCE = 0.03  # m: the final pose's clearance from every shape (the damper's room)
 FINAL_SEEDS = 4  # (count): IK seeds tried for a final pose
 
@@ -36,21 +36,29 @@ def folded(arm):
     return out
 
 
-def carried_poses(robot, s: sc.Scenario):
+def carried_poses(robot, s: sc.Scenario, bases=None):
     """Collision-free final poses by inverse kinematics, one from each of up to
     FINAL_SEEDS seeds, whose arm unfolds clear at their place from their carry
-    pose (`feasibility.ReachProblem.unfolds`); each one's approach is its place."""
+    pose (`feasibility.ReachProblem.unfolds`); each one's approach is its place.
+    `bases`: the IK's guesses placed at these (x, y) (`ReachProblem.guesses`)."""
     problem = ReachProblem(sc.static_obstacles(s), s.room.size)
     idx = robot.q_index
     for seed in range(FINAL_SEEDS):
         q = problem.solve(s.goal, start=(s.start.base_x, s.start.base_y),
-                          clearance=FINAL_CLEARANCE, seed=seed)
+                          clearance=FINAL_CLEARANCE, seed=seed, bases=bases)
         if q is None:
             continue
         arm = arm_target(robot, q)
         if problem.unfolds(q, folded(arm), FINAL_CLEARANCE):
             base = (float(q[idx["base_x"]]), float(q[idx["base_y"]]))
             yield FinalPose(base, tuple(arm.tolist()), base, tuple(folded(arm).tolist()))
+
+
+def _joined_pose(poses, base_map, start, margin: float) -> FinalPose | None:
+    """The first of `poses` whose place (within CARRIED_TARGET) a way keeping
+    `margin` (m) on `base_map` joins to the start."""
+    return next((f for f in poses if joined(
+        base_map, base_region(base_map, f.base, CARRIED_TARGET), start, margin)), None)
 
 
 def carried_plan(robot, s: sc.Scenario, known, room: float, start, waist: float,
@@ -60,16 +68,21 @@ def carried_plan(robot, s: sc.Scenario, known, room: float, start, waist: float,
     the start for up to CARRIED_PRESTART units each (None: none found a motion,
     the pilot plans as without hanging obstacles): to the place (within
     CARRIED_TARGET) of the first of `carried_poses` that a way keeping
-    TIMED_MARGIN, else carry.CARRY_MARGIN, on the CarryMap joins to the start;
-    else to the goal's reach, at the same margins. The decision is added to
-    `events`. `sensed`: no final pose (the obstacles are not all known)."""
+    TIMED_MARGIN, else carry.CARRY_MARGIN, on the CarryMap joins to the start
+    (where the IK finds poses but none joined, more guessed from the places of
+    the goal's reach the base gets to, `carry.joined_places`); else to the goal's
+    reach, at the same margins. The decision is added to `events`. `sensed`: no
+    final pose (the obstacles are not all known)."""
     base_map = CarryMap(known, 0.0, room)
     poses = [] if sensed else list(carried_poses(robot, s))
     margins = (TIMED_MARGIN, carry.CARRY_MARGIN)
+    if poses and _joined_pose(poses, base_map, start, margins[-1]) is None:
+        # None of the poses stands where the base gets: IK guesses from the places
+        # of the goal's reach that the base gets to (once, at the wider margin).
+        places = carry.joined_places(base_map, s.goal, start, margins[-1])
+        poses += list(carried_poses(robot, s, places)) if len(places) else []
     for margin in margins:
-        final = next((f for f in poses if joined(
-            base_map, base_region(base_map, f.base, CARRIED_TARGET), start, margin)),
-            None)
+        final = _joined_pose(poses, base_map, start, margin)
         if final is None:
             continue
         plan = plan_to_reach(known, room, s.goal, start, waist, carried=True,

@@ -26,6 +26,7 @@ from pydrake.solvers import Solve
 from pydrake.systems.framework import DiagramBuilder
 
 from mmdrake.core.robot import BASE_RADIUS, RobotModel, add_robot, horizontal_reach
+from mmdrake.pilot.navigator import footprint
 from mmdrake.sim import config as sc
 from mmdrake.sim.world import add_obstacles, self_pair_filter
 
@@ -72,10 +73,11 @@ class ReachProblem:
         self.plant.SetPositions(self.plant_context, np.asarray(q, dtype=float))
         return self.robot.tip_frame.CalcPoseInWorld(self.plant_context).translation()
 
-    def guesses(self, goal, start=None, tries: int = TRIES, seed: int = 0):
+    def guesses(self, goal, start=None, tries: int = TRIES, seed: int = 0, bases=None):
         """`tries` initial guesses (positions), seeded: the base on a ring round the
         goal within the arm's reach, the first toward `start` (x, y) when given, the
-        rest spread round; the waist pointed at the goal, the arm's bends drawn."""
+        rest spread round, or with `bases` (an array of (x, y)) at places drawn from
+        them; the waist pointed at the goal, the arm's bends drawn."""
         rng = np.random.default_rng(seed)
         goal = np.asarray(goal, dtype=float)
         first = (math.atan2(start[1] - goal[1], start[0] - goal[0]) if start is not None
@@ -89,6 +91,9 @@ class ReachProblem:
                 bearing += float(rng.uniform(-0.4, 0.4))
             near = min(BASE_RADIUS + 0.12, reach)
             r = float(rng.uniform(near, max(reach - 0.03, near)))
+            if bases is not None:
+                x, y = bases[int(rng.integers(len(bases)))] - goal[:2]
+                bearing, r = math.atan2(y, x), math.hypot(x, y)
             q = self.robot.default_positions()
             q[idx["base_x"]] = goal[0] + r * math.cos(bearing)
             q[idx["base_y"]] = goal[1] + r * math.sin(bearing)
@@ -99,22 +104,27 @@ class ReachProblem:
             out.append(q)
         return out
 
-    def ranked_guesses(self, goal, start=None, tries: int = TRIES, seed: int = 0):
+    def ranked_guesses(self, goal, start=None, tries: int = TRIES, seed: int = 0,
+                       bases=None):
         """The `tries` clearest of CANDIDATES x `tries` guesses (by SceneGraph's
         least distance at the guess, the drawing order breaking ties): in clutter
         most guesses put the base in an obstacle."""
-        drawn = self.guesses(goal, start, CANDIDATES * tries, seed)
+        drawn = self.guesses(goal, start, CANDIDATES * tries, seed, bases)
         clear = [min(self.min_distance(q), 1.0) for q in drawn]
         order = sorted(range(len(drawn)), key=lambda i: -clear[i])
         return [drawn[i] for i in order[:tries]]
 
-    def _program(self, goal, clearance: float, tolerance: float):
+    def _program(self, goal, clearance: float, tolerance: float, within=None):
         ik = InverseKinematics(self.plant, self.plant_context, with_joint_limits=True)
         q = ik.q()
         idx = self.robot.q_index
         prog = ik.get_mutable_prog()
-        for name, side in (("base_x", self.room[0]), ("base_y", self.room[1])):
-            prog.AddBoundingBoxConstraint(BASE_RADIUS, side - BASE_RADIUS, q[idx[name]])
+        for k, (name, side) in enumerate((("base_x", self.room[0]),
+                                          ("base_y", self.room[1]))):
+            lo, hi = BASE_RADIUS, side - BASE_RADIUS
+            if within is not None:  # the base in the square (x, y) +- r
+                lo, hi = max(lo, within[k] - within[2]), min(hi, within[k] + within[2])
+            prog.AddBoundingBoxConstraint(lo, hi, q[idx[name]])
         prog.AddBoundingBoxConstraint(0.0, 0.0, q[idx["steer"]])
         ik.AddPositionConstraint(self.robot.tip_frame, np.zeros(3),
                                  self.plant.world_frame(), goal - tolerance,
@@ -131,12 +141,14 @@ class ReachProblem:
 
     def solve(self, goal, *, start=None, clearance: float = CLEARANCE,
               tolerance: float = TOLERANCE, tries: int = TRIES,
-              seed: int = 0) -> np.ndarray | None:
+              seed: int = 0, bases=None, within=None) -> np.ndarray | None:
         """A collision-free final pose with the tip on `goal` (positions, the plant's
-        order, which is the simulation's), or None when no guess led to one."""
+        order, which is the simulation's), or None when no guess led to one;
+        `bases`: the guesses' base places drawn from these (x, y) (`guesses`);
+        `within` (x, y, r): the base kept within r of (x, y) along each axis."""
         goal = np.asarray(goal, dtype=float).reshape(3)
-        ik, prog = self._program(goal, clearance, tolerance)
-        for guess in self.ranked_guesses(goal, start, tries, seed):
+        ik, prog = self._program(goal, clearance, tolerance, within)
+        for guess in self.ranked_guesses(goal, start, tries, seed, bases):
             result = Solve(prog, guess)
             if not result.is_success():
                 continue
@@ -201,6 +213,21 @@ class ReachProblem:
                 if carry is None or self._unfolds_at(q, start, carry, clearance):
                     return (float(start[0]), float(start[1])), True
         return (float(best[0]), float(best[1])), False
+
+
+def near_goal(obstacles: Sequence[sc.Obstacle], goal, extent: float) -> bool:
+    """Whether some obstacle's footprint (at any height) comes within `extent` (m)
+    of the goal in the plane."""
+    gx, gy = goal[:2]
+    for ob in obstacles:
+        kind, x, y, ext = footprint(ob.shape, ob.position, top=math.inf)
+        if kind == "circle":
+            gap = math.hypot(gx - x, gy - y) - ext
+        else:
+            gap = math.hypot(max(abs(gx - x) - ext[0], 0.0), max(abs(gy - y) - ext[1], 0.0))
+        if gap < extent:
+            return True
+    return False
 
 
 def final_configuration(obstacles: Sequence[sc.Obstacle], goal, *, room=(8.0, 8.0),
