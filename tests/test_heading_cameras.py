@@ -58,13 +58,13 @@ def test_the_heading_cameras_see_floating_spheres_ahead_and_astern_the_sonar_mis
             assert len(points) > 50
             r = np.linalg.norm(points - centre, axis=1)
             assert np.all(np.abs(r - 0.15) < 0.025)  # on that sphere (VTK's facets)
-        # The ring at the base's height passes under both.
+        # The rings at the base's height pass under both.
         ring = built.systems["sonar_ring"]
         inspector = built.scene_graph.model_inspector()
         poses = [inspector.GetPoseInFrame(g) for g in built.obstacle_names]
         scan = ring.scan((1.0, 1.0), [(X.rotation().matrix(), X.translation())
                                        for X in poses])
-        assert np.all(np.isinf(scan[:24]))
+        assert np.all(np.isinf(scan[:len(scan) // 4]))
 
 
 def test_a_depth_image_clears_the_points_it_sees_past_and_keeps_the_rest():

@@ -55,10 +55,12 @@ def test_a_grazing_wall_gives_no_echo():
 def test_the_ring_fires_every_sensor_once_a_ring_opposite_ones_together():
     per_ring = sonar.SENSORS // sonar.FIRED_TOGETHER
     fired = [sonar.firing(k) for k in range(per_ring)]
-    assert sorted(i for f in fired for i in f) == list(range(sonar.SENSORS))
+    assert sorted(i for f in fired for i in f) == list(range(sonar.RINGS * sonar.SENSORS))
+    b = sonar.sensor_bearings()
     for f in fired:
-        b = sonar.bearings()
-        assert abs(b[f[1]] - b[f[0]]) == pytest.approx(math.pi)
+        for ring in range(sonar.RINGS):
+            i, j = f[ring * sonar.FIRED_TOGETHER:(ring + 1) * sonar.FIRED_TOGETHER]
+            assert abs(b[j] - b[i]) == pytest.approx(math.pi)
     assert sonar.firing(per_ring) == sonar.firing(0)
     since = [i for k in range(10) for i in sonar.firing(k)]
     assert sonar.fired_since(0.1, 0.01, 10) == since

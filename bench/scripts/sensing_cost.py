@@ -37,22 +37,25 @@ def step_cost():
 
 def sonar_cost():
     rng = np.random.default_rng(0)
-    cones = [sonar._cone(b) for b in sonar.bearings()]
+    bearings, heights = sonar.sensor_bearings(), sonar.sensor_heights()
+    cones = [sonar._cone(b) for b in bearings]
+    fired_together = len(sonar.firing(0))
     for k in (1, 3, 10):
         shapes = [(primitive((Box(0.4, 0.4, 1.0), Sphere(0.2), Cylinder(0.2, 1.0))[i % 3]),
                    np.eye(3), np.array([*rng.uniform(0.5, 7.5, 2), 0.5]))
                   for i in range(k)]
-        bearings = sonar.bearings()
         per_ring = sonar.SENSORS // sonar.FIRED_TOGETHER
         c0 = time.process_time()
         for _ in range(READINGS):
             for f in range(per_ring):
                 fired = sonar.firing(f)
                 sonar.readings(shapes, (4.0, 4.0), [bearings[i] for i in fired],
-                               [0.0] * len(fired), [cones[i] for i in fired])
+                               [0.0] * len(fired), [cones[i] for i in fired],
+                               [heights[i] for i in fired])
         each = (time.process_time() - c0) / (READINGS * per_ring)
         print(f"sonar, {k} obstacles cast: {each * 1e6:.0f} us CPU a firing "
-              f"({sonar.FIRED_TOGETHER} sensors), {each * per_ring * 1e3:.2f} ms a ring")
+              f"({fired_together} sensors, {sonar.RINGS} rings), "
+              f"{each * per_ring * 1e3:.2f} ms a full cycle")
 
 
 if __name__ == "__main__":

@@ -7,7 +7,12 @@ beam that returns at r met nothing before it; no echo clears it over
 MISS_CLEAR) and puts in the cap at r across SECTOR about the beam's axis and
 the beam's height (`voxel_map.cap`; the beam gives no direction within it: the
 echo is put near the axis, and the neighbours' beams, which overlap it, clear
-what is empty); and for each camera's image it takes out the map points the
+what is empty). The bumper ring's echo (`sonar.BUMPER_HEIGHT`) is put at its
+axis's height only, with no column above (the base's side it guards is
+upright: an echo's height matters not to it, and its neighbours' beams clear
+within CLEAR_ELEVATION of that height), at the cone's edge toward a neighbour
+that read a surface nearer (`_shift`), and clears its cone to BUMPER_MARGIN
+short of the echo. For each camera's image it takes out the map points the
 image shows empty (nearer the camera than what their pixel measured, by more
 than CLEAR_TOLERANCE: `DepthProjection.free`) and puts in the image's points. Its
 `proximity` output is the avoid schema's `Proximity` computed from the map
@@ -50,6 +55,14 @@ MISS_CLEAR = (0.3, 2.0)  # m: no echo clears the beam between these (not its bli
 # rad: a beam clears the map this far above and below its axis only: what its
 # cone's rim grazes (an obstacle hanging just above it) stays in the map
 CLEAR_ELEVATION = math.radians(6.5)
+# m: a neighbouring sensor's range this much shorter shows the echo came from
+# the side of the cone toward it (about 2 sigma of the range noise near the base)
+NEARER = 0.03
+# m: a bumper ring's echo at r clears its cone up to r less this (3 sigma of
+# the range noise near the base; a cell, VOXEL, for the upper ring's): the
+# points an earlier echo put in front of a surface go before the base is at
+# them, in the sensors' blind zone
+BUMPER_MARGIN = 0.04
 MAP_RANGE = 3.0  # m: farther sonar echoes only carve the map (they put no points in)
 SONAR_Z_RANGE = (0.02, 0.65)  # m: the heights of a sonar echo's points (the base's)
 # m: the velocity damper's clearance from the map's points (OBSTACLE_MARGIN in truth
@@ -61,6 +74,27 @@ DAMPER_MARGIN = 0.02
 CLEAR_TOLERANCE = VOXEL
 SEEN_TOLERANCE = 0.03  # m: a camera point this near an obstacle's surface has seen it
 SEEN_SAMPLES = 300  # (count): an image's new points checked for the obstacles seen, at most
+
+
+def _shift(readings, i: int, r: float) -> float:
+    """Where in sensor i's cone its echo at r is put, from its axis (rad): at the
+    cone's edge (its SECTOR within it) toward a neighbour in its ring that read
+    a surface nearer by over NEARER (moved to where the base was at this
+    firing). A convex surface's nearest point lies toward the beam that read it
+    nearest: another beam meets it first at its cone's edge on that side."""
+    n = sonar.RINGS * sonar.SENSORS
+    ring, j = divmod(i, sonar.SENSORS)
+    shift = 0.0
+    for side in (1, -1):
+        k = ring * sonar.SENSORS + (j + side) % sonar.SENSORS
+        if not math.isfinite(readings[k]):
+            continue
+        b = (j + side) * 2 * math.pi / sonar.SENSORS
+        moved = ((readings[2 * n + i] - readings[2 * n + k]) * math.cos(b)
+                 + (readings[3 * n + i] - readings[3 * n + k]) * math.sin(b))
+        if readings[k] - moved < r - NEARER:
+            shift += side * (sonar.BEAM_WIDTH - SECTOR) / 2
+    return shift
 
 
 class MapRegion:
@@ -147,11 +181,11 @@ class ObstacleMap(LeafSystem):
         self._bounds = np.array([_bound(inspector.GetShape(gid))
                                  for gid in robot_geometries])
         self._obstacle_index = {gid.get_value(): i for i, gid in enumerate(obstacle_ids)}
-        self._bearings = sonar.bearings()
+        self._bearings, self._heights = sonar.sensor_bearings(), sonar.sensor_heights()
         cameras = [("camera", DepthProjection())] + [
             (name, DepthProjection(heading_camera.camera_info()))
             for name in heading_camera.NAMES]
-        self._sonar = self.DeclareVectorInputPort("sonar", 4 * sonar.SENSORS)
+        self._sonar = self.DeclareVectorInputPort("sonar", 4 * sonar.RINGS * sonar.SENSORS)
         self._query = self.DeclareAbstractInputPort("query",
                                                     AbstractValue.Make(QueryObject()))
         self._truth = self.DeclareAbstractInputPort("truth_proximity",
@@ -162,7 +196,7 @@ class ObstacleMap(LeafSystem):
                 f"{name}_pose", AbstractValue.Make(RigidTransform()))), projection)
             for name, projection in cameras]
         first = VoxelMap() if start_scan is None else self._add_sonar(
-            VoxelMap(), start_scan, range(sonar.SENSORS))
+            VoxelMap(), start_scan, range(sonar.RINGS * sonar.SENSORS))
         self.latest, self.updates = first, 0
         self.history: list[tuple[float, VoxelMap]] = [(0.0, first)]
         self._map = self.DeclareAbstractState(AbstractValue.Make(first))
@@ -191,20 +225,27 @@ class ObstacleMap(LeafSystem):
         self.latest, self.updates = m, self.updates + 1
 
     def _add_sonar(self, m: VoxelMap, readings, fired) -> VoxelMap:
-        n = sonar.SENSORS
+        n = sonar.RINGS * sonar.SENSORS
         half = sonar.BEAM_WIDTH / 2
         for i in fired:
             r = readings[i]
             bearing = self._bearings[i]
-            apex = sonar.origin((readings[2 * n + i], readings[3 * n + i]), bearing)
+            apex = sonar.origin((readings[2 * n + i], readings[3 * n + i]), bearing,
+                                self._heights[i])
+            bumper = i >= sonar.SENSORS
             if not math.isfinite(r):
                 m = m.carved(apex, bearing, half, MISS_CLEAR[1], MISS_CLEAR[0],
                              CLEAR_ELEVATION)
                 continue
-            m = m.carved(apex, bearing, half, r, elevation=CLEAR_ELEVATION)
+            m = m.carved(apex, bearing, half, r, elevation=CLEAR_ELEVATION,
+                         margin=BUMPER_MARGIN if bumper else VOXEL)
             if r > MAP_RANGE:
                 continue
             seen = () if readings[n + i] < 0 else (int(readings[n + i]),)
+            if bumper:  # the axis's row, toward a neighbour that read nearer
+                m = m.added(cap(apex, bearing + _shift(readings, i, r), SECTOR / 2,
+                                0.0, r, SONAR_Z_RANGE), seen)
+                continue
             points = cap(apex, bearing, SECTOR / 2, half, r, SONAR_Z_RANGE)
             m = m.added(np.concatenate([points, _column(points, apex, r)]), seen)
         return m

@@ -1,13 +1,19 @@
-"""The ring of 24 ultrasonic sensors round the base (the paper's robot, section 1).
+"""The ring of 24 ultrasonic sensors round the base (the paper's robot, section 1),
+and a second ring of 24 at bumper height.
 
-One sensor every 15 deg at the base's side, at SONAR_HEIGHT. The base translates
-and never turns, so each sensor's bearing is fixed in the world. A cone beam of
-BEAM_WIDTH; the first echo within it gives the range. Sensors fire in sequence,
-FIRED_TOGETHER opposite ones per firing, so a full ring every
-SENSORS / FIRED_TOGETHER firings. A ray that meets a surface at incidence above
-CRITICAL_INCIDENCE reflects away (a specular miss); a range below MIN_RANGE or
-beyond MAX_RANGE is no reading; the range has Gaussian noise, seeded by the
-scenario's seed and the firing's number (the same run, the same readings).
+One sensor every 15 deg at the base's side, at SONAR_HEIGHT (the paper's ring)
+and at BUMPER_HEIGHT (an addition: near the robot the upper ring's cone passes
+over an obstacle lower than the base, and a sphere's top there meets it at a
+grazing angle). Sensor s of the RINGS * SENSORS is ring s // SENSORS at bearing
+s % SENSORS. The base translates and never turns, so each sensor's bearing is
+fixed in the world. A cone beam of BEAM_WIDTH; the first echo within it gives
+the range. Each ring fires in sequence, FIRED_TOGETHER opposite sensors per
+firing, so a full ring every SENSORS / FIRED_TOGETHER firings; the bumper ring's
+sensors firing at once sit a quarter turn from the upper ring's (no crosstalk).
+A ray that meets a surface at incidence above CRITICAL_INCIDENCE reflects away
+(a specular miss); a range below MIN_RANGE or beyond MAX_RANGE is no reading;
+the range has Gaussian noise, seeded by the scenario's seed and the firing's
+number (the same run, the same readings).
 The cone is sampled by BEAM_RAYS rays, cast in closed form (`raycast`).
 """
 
@@ -25,6 +31,9 @@ from mmdrake.perception.raycast import cast, primitive
 
 SENSORS = 24  # (count): one every 15 deg
 SONAR_HEIGHT = 0.45  # m: the transducers' height, the base's upper part (its top: 0.61)
+BUMPER_HEIGHT = 0.25  # m: the second ring's height
+HEIGHTS = (SONAR_HEIGHT, BUMPER_HEIGHT)  # m: the rings' heights, ring 0 the paper's
+RINGS = len(HEIGHTS)  # (count)
 MOUNT_RADIUS = 0.343  # m: on the base's side (its collision cylinder's radius)
 BEAM_WIDTH = math.radians(26.0)  # rad: the cone's full angle
 MIN_RANGE, MAX_RANGE = 0.15, 10.0  # m: the readings a sensor gives
@@ -35,14 +44,27 @@ BEAM_RAYS = 5  # (count): rays across the cone, in each of its two directions
 
 
 def bearings() -> np.ndarray:
-    """The sensors' bearings in the world (rad), sensor i at i * 15 deg."""
+    """The sensors' bearings in the world (rad), sensor i of a ring at i * 15 deg."""
     return np.arange(SENSORS) * (2.0 * math.pi / SENSORS)
 
 
+def sensor_bearings() -> np.ndarray:
+    """The bearing of each of the RINGS * SENSORS sensors (rad)."""
+    return np.tile(bearings(), RINGS)
+
+
+def sensor_heights() -> np.ndarray:
+    """The height of each of the RINGS * SENSORS sensors (m)."""
+    return np.repeat(np.asarray(HEIGHTS, dtype=float), SENSORS)
+
+
 def firing(k: int) -> list[int]:
-    """The sensors fired at firing k."""
+    """The sensors fired at firing k: FIRED_TOGETHER opposite ones of each ring,
+    ring r's a quarter turn on from ring r - 1's."""
     step = SENSORS // FIRED_TOGETHER
-    return [(k % step) + j * step for j in range(FIRED_TOGETHER)]
+    quarter = SENSORS // 4
+    return [ring * SENSORS + (k + ring * quarter) % step + j * step
+            for ring in range(RINGS) for j in range(FIRED_TOGETHER)]
 
 
 def _cone(bearing: float) -> np.ndarray:
@@ -56,19 +78,22 @@ def _cone(bearing: float) -> np.ndarray:
     return np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], 1)
 
 
-def origin(base_xy, bearing: float) -> np.ndarray:
-    """Where sensor at `bearing` sits for the base at `base_xy`."""
+def origin(base_xy, bearing: float, height: float = SONAR_HEIGHT) -> np.ndarray:
+    """Where the sensor at `bearing` and `height` sits for the base at `base_xy`."""
     return np.array([base_xy[0] + MOUNT_RADIUS * math.cos(bearing),
-                     base_xy[1] + MOUNT_RADIUS * math.sin(bearing), SONAR_HEIGHT])
+                     base_xy[1] + MOUNT_RADIUS * math.sin(bearing), height])
 
 
-def readings(shapes, base_xy, bearing_list, rng_normals, cones=None) -> list:
+def readings(shapes, base_xy, bearing_list, rng_normals, cones=None,
+             heights=None) -> list:
     """(range or inf, index of the shape echoing or -1) of each sensor at
-    `bearing_list`, their rays cast together (`cones`: their `_cone`s, when
-    computed before)."""
+    `bearing_list` and `heights` (default SONAR_HEIGHT), their rays cast
+    together (`cones`: their `_cone`s, when computed before)."""
     cones = [_cone(b) for b in bearing_list] if cones is None else cones
-    origins = np.concatenate([np.broadcast_to(origin(base_xy, b), c.shape)
-                              for b, c in zip(bearing_list, cones, strict=True)])
+    heights = [SONAR_HEIGHT] * len(cones) if heights is None else heights
+    origins = np.concatenate([np.broadcast_to(origin(base_xy, b, h), c.shape)
+                              for b, h, c in zip(bearing_list, heights, cones,
+                                                 strict=True)])
     t_all, cosine_all, which_all = cast(shapes, origins, np.concatenate(cones))
     out, start = [], 0
     for c, noise in zip(cones, rng_normals, strict=True):
@@ -104,7 +129,7 @@ class SonarRing(LeafSystem):
         output_ports:
         - readings
 
-    `readings` (4 x SENSORS): each sensor's last range (m; inf: no echo), the
+    `readings` (4 x RINGS * SENSORS): each sensor's last range (m; inf: no echo), the
     index of the obstacle that echoed each (-1: none; for the run's report,
     never the controller), and the base's x and y when each last fired. Firing k
     happens at time k * period, the sensors of `firing(k)`.
@@ -117,13 +142,13 @@ class SonarRing(LeafSystem):
         self._ids = [gid for gid, _ in obstacles]
         self._prims = [primitive(shape) for _, shape in obstacles]
         self._period, self._seed = float(period), int(seed)
-        self._bearings = bearings()
-        self._cones = [_cone(b) for b in self._bearings]
+        self._bearings, self._heights = sensor_bearings(), sensor_heights()
+        self._cones = [_cone(b) for b in bearings()] * RINGS
         self._position = self.DeclareVectorInputPort("position", robot.nq)
         self._query = self.DeclareAbstractInputPort("query",
                                                     AbstractValue.Make(QueryObject()))
-        initial = np.concatenate([np.full(SENSORS, np.inf), np.full(SENSORS, -1.0),
-                                  np.zeros(2 * SENSORS)])
+        n = RINGS * SENSORS
+        initial = np.concatenate([np.full(n, np.inf), np.full(n, -1.0), np.zeros(2 * n)])
         self._state = self.DeclareDiscreteState(initial)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._fire)
         self.DeclareStateOutputPort("readings", self._state)
@@ -135,13 +160,15 @@ class SonarRing(LeafSystem):
         shapes = [(prim, R, p) for prim, (R, p) in zip(self._prims, poses, strict=True)
                   if prim is not None]
         index = [i for i, prim in enumerate(self._prims) if prim is not None]
-        noise = np.random.default_rng((self._seed,)).standard_normal(SENSORS)
-        out = np.concatenate([np.full(SENSORS, np.inf), np.full(SENSORS, -1.0),
-                              np.full(SENSORS, base_xy[0]), np.full(SENSORS, base_xy[1])])
-        found = [(math.inf, -1)] * SENSORS if not shapes else readings(
-            shapes, base_xy, list(self._bearings), noise.tolist(), self._cones)
+        n = RINGS * SENSORS
+        noise = np.random.default_rng((self._seed,)).standard_normal(n)
+        out = np.concatenate([np.full(n, np.inf), np.full(n, -1.0),
+                              np.full(n, base_xy[0]), np.full(n, base_xy[1])])
+        found = [(math.inf, -1)] * n if not shapes else readings(
+            shapes, base_xy, list(self._bearings), noise.tolist(), self._cones,
+            list(self._heights))
         for i, (r, which) in enumerate(found):
-            out[i], out[SENSORS + i] = r, (-1 if which < 0 else index[which])
+            out[i], out[n + i] = r, (-1 if which < 0 else index[which])
         return out
 
     def _shapes(self, context, base_xy, fired):
@@ -177,12 +204,13 @@ class SonarRing(LeafSystem):
         noise = np.random.default_rng((self._seed, k)).standard_normal(len(fired))
         found = [(math.inf, -1)] * len(fired) if not shapes else readings(
             shapes, base_xy, [self._bearings[i] for i in fired], noise.tolist(),
-            [self._cones[i] for i in fired])
+            [self._cones[i] for i in fired], [self._heights[i] for i in fired])
+        n = RINGS * SENSORS
         for sensor, (r, which) in zip(fired, found, strict=True):
             state[sensor] = r
-            state[SENSORS + sensor] = -1 if which < 0 else posed[which][3]
-            state[2 * SENSORS + sensor] = base_xy[0]
-            state[3 * SENSORS + sensor] = base_xy[1]
+            state[n + sensor] = -1 if which < 0 else posed[which][3]
+            state[2 * n + sensor] = base_xy[0]
+            state[3 * n + sensor] = base_xy[1]
 
 
 def fired_since(time: float, period: float, every: int) -> list[int]:

@@ -56,10 +56,10 @@ class VoxelMap:
 
     def carved(self, apex, bearing: float, half_angle: float,
                free_range: float, from_range: float = 0.0,
-               elevation: float | None = None) -> VoxelMap:
+               elevation: float | None = None, margin: float = VOXEL) -> VoxelMap:
         """The map without its points inside the cone from `apex` about the
         horizontal `bearing` (half angle `half_angle` in azimuth, `elevation`, or
-        the same, in elevation), from `from_range` to `free_range` less a cell."""
+        the same, in elevation), from `from_range` to `free_range` less `margin`."""
         if not len(self.keys):
             return self
         v = self.points - np.asarray(apex)
@@ -68,7 +68,7 @@ class VoxelMap:
         el = np.arctan2(v[:, 2], rho)
         el_half = half_angle if elevation is None else elevation
         inside = ((np.abs(az) <= half_angle) & (np.abs(el) <= el_half)
-                  & (np.hypot(rho, v[:, 2]) < free_range - VOXEL)
+                  & (np.hypot(rho, v[:, 2]) < free_range - margin)
                   & (np.hypot(rho, v[:, 2]) >= from_range))
         if not inside.any():
             return self
