@@ -207,7 +207,7 @@ class DynamicsConfig:
 class PerceptionConfig:
     """What the schemas and the pilot know of the obstacles (issue 21)."""
 
-    source: str = "truth"  # `truth`: SceneGraph's exact geometry, `sensors`: only what the sonar ring and the depth cameras (wrist, heading) report, in a map
+    source: str = "truth"  # `truth`: SceneGraph's exact geometry, `sensors`: only what the sonar rings (base, bumper) and the depth cameras (wrist, heading) report, in a map
 
 
 METHODS = ("default", "paper")
