@@ -2,7 +2,8 @@
 wrist camera and the heading cameras (issue 21).
 
 `ObstacleMap` holds a VoxelMap as state. Every MAP_PERIOD it takes the sonar
-firings since the last: an echo at range r clears the beam's cone up to r (a
+firings since the last (and, half a period later, the cameras' images, so no one
+control step does both): an echo at range r clears the beam's cone up to r (a
 beam that returns at r met nothing before it; no echo clears it over
 MISS_CLEAR) and puts in the cap at r across SECTOR about the beam's axis and
 the beam's height (`voxel_map.cap`; the beam gives no direction within it: the
@@ -33,7 +34,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import Capsule, Cylinder, QueryObject, Sphere
 from pydrake.math import RigidTransform
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import EventStatus, LeafSystem
 from pydrake.systems.sensors import ImageDepth32F
 
 from mmdrake.core.avoid_static_obstacle import Proximity
@@ -200,8 +201,12 @@ class ObstacleMap(LeafSystem):
         self.latest, self.updates = first, 0
         self.history: list[tuple[float, VoxelMap]] = [(0.0, first)]
         self._map = self.DeclareAbstractState(AbstractValue.Make(first))
+        # The rings' echoes and the cameras' images taken in half a map period
+        # apart: the work of a map update split over two control steps.
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._every * period, 0.0,
                                                      self._update)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(
+            self._every * period, (self._every // 2) * period, self._update_cameras)
         self.DeclareStateOutputPort("map", self._map)
         self.DeclareAbstractOutputPort(
             "proximity", lambda: AbstractValue.Make(Proximity()), self._calc_proximity,
@@ -210,19 +215,29 @@ class ObstacleMap(LeafSystem):
 
     def _update(self, context, state):
         t = context.get_time()
-        m = context.get_abstract_state(self._map).get_value()
+        before = context.get_abstract_state(self._map).get_value()
         fired = sonar.fired_since(t, self._period, self._every)
-        m = self._add_sonar(m, self._sonar.Eval(context), fired)
-        if t > 0:
-            for camera in self._cameras:
-                if camera[0].has_value(context):
-                    m = self._add_camera(context, m, *camera)
-        state.get_mutable_abstract_state(self._map).set_value(m)
+        m = self._add_sonar(before, self._sonar.Eval(context), fired)
+        self.updates += 1
+        return self._store(t, before, m, state)
+
+    def _update_cameras(self, context, state):
+        m = before = context.get_abstract_state(self._map).get_value()
+        for camera in self._cameras:
+            if camera[0].has_value(context):
+                m = self._add_camera(context, m, *camera)
+        return self._store(context.get_time(), before, m, state)
+
+    def _store(self, t: float, before: VoxelMap, m: VoxelMap, state):
         # For the run's report, the pilot's navigator and the recording, as the
         # monitor's log.
         if m is not self.latest:
             self.history.append((t, m))
-        self.latest, self.updates = m, self.updates + 1
+        self.latest = m
+        if m is before:  # unchanged: writing it back would recompute the step
+            return EventStatus.DidNothing()
+        state.get_mutable_abstract_state(self._map).set_value(m)
+        return EventStatus.Succeeded()
 
     def _add_sonar(self, m: VoxelMap, readings, fired) -> VoxelMap:
         n = sonar.RINGS * sonar.SENSORS
