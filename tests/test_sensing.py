@@ -258,3 +258,33 @@ def test_the_recording_draws_the_sensed_map_under_its_own_path():
     assert meshcat.HasPath("/sensed/points_000") and meshcat.HasPath("/sensed/points_001")
     truth = run_scenario(_one_box_scenario(duration=0.2, source="truth"), record=True)
     assert not truth.built.meshcat.HasPath("/sensed")
+
+
+def test_the_maps_echoes_and_images_are_taken_in_at_different_steps(monkeypatch):
+    """The map's update is split over two control steps half a map period apart:
+    the rings' echoes at one, the cameras' images at the other (no step does
+    both; each comes every map period)."""
+    from mmdrake.perception import obstacle_map
+    from mmdrake.sim.session import simulate
+
+    times = {"sonar": [], "camera": []}
+    add_sonar, add_camera = (obstacle_map.ObstacleMap._update,
+                             obstacle_map.ObstacleMap._add_camera)
+
+    def sonar_at(self, context, state):
+        times["sonar"].append(round(context.get_time(), 6))
+        return add_sonar(self, context, state)
+
+    def camera_at(self, context, m, *args):
+        times["camera"].append(round(context.get_time(), 6))
+        return add_camera(self, context, m, *args)
+
+    monkeypatch.setattr(obstacle_map.ObstacleMap, "_update", sonar_at)
+    monkeypatch.setattr(obstacle_map.ObstacleMap, "_add_camera", camera_at)
+    simulate(build_diagram(_one_box_scenario(duration=1.0)))
+    period = obstacle_map.MAP_PERIOD
+    cameras = sorted(set(times["camera"]))
+    assert len(times["sonar"]) >= 8 and len(cameras) >= 8
+    assert not set(times["sonar"]) & set(cameras)
+    for t in cameras:
+        assert math.isclose(t % period, period / 2, abs_tol=1e-6)
