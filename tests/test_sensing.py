@@ -229,18 +229,28 @@ def test_a_failure_at_an_obstacle_never_sensed_is_classified_so():
 
 
 def test_the_pilots_navigator_plans_on_the_map_and_again_as_it_grows():
+    """Reads never plan: the next plan is made by the checks' budgets, the last
+    one in use meanwhile."""
     from mmdrake.perception.map_navigator import REPLAN_UPDATES, MapNavigator
     state = {"map": VoxelMap(), "updates": 0}
     nav = MapNavigator(lambda: (state["map"], state["updates"]), 5.0, [4.0, 2.5, 0.6],
                        math.pi)
+    assert not nav.ready and nav.advance(100000) and nav.plans == 1
     free = nav.cost_at(1.0, 2.5)
     # A wall across the room's middle, with a gap at its top end.
     wall = np.array([[2.5, y, 0.3] for y in np.arange(0.0, 4.0, 0.04)])
     state.update(map=state["map"].added(wall), updates=REPLAN_UPDATES - 1)
+    nav.refresh(100000)
     assert nav.cost_at(1.0, 2.5) == free and nav.plans == 1  # not yet
     state["updates"] = REPLAN_UPDATES
+    assert nav.cost_at(1.0, 2.5) == free and nav.plans == 1  # a read does not plan
+    budgets = 0
+    while nav.plans == 1:
+        nav.refresh(1000)
+        budgets += 1
+        assert budgets < 100
     around = nav.cost_at(1.0, 2.5)
-    assert nav.plans == 2 and around > free + 1.0
+    assert budgets > 2 and nav.plans == 2 and around > free + 1.0
     waypoint = nav.waypoint(1.0, 2.5)
     assert waypoint[1] > 2.5  # toward the gap
 

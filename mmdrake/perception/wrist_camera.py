@@ -22,7 +22,7 @@ from pydrake.geometry import (
     RenderEngineVtkParams,
     Role,
 )
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
 from mmdrake.core.robot import RobotModel
@@ -116,3 +116,21 @@ class DepthProjection:
         out = np.zeros(len(z), dtype=bool)
         out[inside] = z[inside] < nearest[v[inside], u[inside]] - tolerance
         return out
+
+
+def warm_up(query, size):
+    """Renders one depth image of the floor [0, size[0]] x [0, size[1]] (m) from
+    above with the cameras' renderer, through `query` (the simulator's context's
+    QueryObject: each context has its own copy of the renderer). VTK's first
+    images (its pipeline, each geometry's first draw) take tens of ms; made here,
+    before the start, they fall in no control step. The cameras' images after it
+    are the same. Returns the image (an ImageDepth32F)."""
+    half = 0.5 * max(size[0], size[1]) + 1.0
+    height = half + 3.0  # above the tallest obstacle the scenes have
+    core = RenderCameraCore(RENDERER, CameraInfo(CAMERA_WIDTH, CAMERA_HEIGHT,
+                                                 math.radians(100.0)),
+                            ClippingRange(0.5, 2.0 * height), RigidTransform())
+    camera = DepthRenderCamera(core, DepthRange(1.0, 1.5 * height))
+    down = RotationMatrix(np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]]))
+    X_WC = RigidTransform(down, [0.5 * size[0], 0.5 * size[1], height])
+    return query.RenderDepthImage(camera, query.inspector().world_frame_id(), X_WC)

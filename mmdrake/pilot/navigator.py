@@ -53,6 +53,15 @@ def footprint(shape, position, top: float = BASE_HEIGHT) -> tuple | None:
     return None
 
 
+def _distance(fp: tuple, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """The distance (m) of the points (X, Y) to the footprint `fp`."""
+    kind, x, y, ext = fp
+    if kind == "circle":
+        return np.hypot(X - x, Y - y) - ext
+    return np.hypot(np.maximum(np.abs(X - x) - ext[0], 0.0),
+                    np.maximum(np.abs(Y - y) - ext[1], 0.0))
+
+
 class BaseMap:
     """The base's clearance on a grid of `cell` (m) laid over the room [lo, hi]^2:
     for each cell centre, its distance to the nearest footprint less BASE_RADIUS
@@ -62,12 +71,16 @@ class BaseMap:
     values, as on the whole room's grid, so planning on a window costs its area,
     not the room's. `axis` and `axis_y` are the kept cells' centres along x and y;
     `bounds` (x0, y0, x1, y1) is the edge of the kept cells. `deferred`: the
-    clearance is computed by `fill`, a band of rows at a time."""
+    clearance is computed by `fill`, a band of rows at a time. With `reach` (m),
+    only the cells within it of a footprint are measured (each footprint's cost
+    follows its own neighbourhood, not the room): the clearance reads
+    min(true distance, reach) - BASE_RADIUS."""
 
     def __init__(self, obstacles: Sequence, lo: float, hi: float,
                  cell: float = 0.05, top: float = BASE_HEIGHT, window=None,
-                 deferred: bool = False):
+                 deferred: bool = False, reach: float | None = None):
         self.lo, self.cell = float(lo), float(cell)
+        self.reach = reach
         n = int(round((hi - lo) / cell))
         if window is None:
             i0, j0, i1, j1 = 0, 0, n, n
@@ -102,18 +115,37 @@ class BaseMap:
         nj = len(self.axis_y)
         rows = len(self.axis) if cells is None else max(1, cells // nj)
         r0, r1 = self._filled, min(len(self.axis), self._filled + rows)
-        X, Y = self.axis[r0:r1, None], self.axis_y[None, :]
-        distance = np.full((r1 - r0, nj), np.inf)
-        for kind, x, y, ext in self._footprints:
-            if kind == "circle":
-                d = np.hypot(X - x, Y - y) - ext
-            else:
-                d = np.hypot(np.maximum(np.abs(X - x) - ext[0], 0.0),
-                             np.maximum(np.abs(Y - y) - ext[1], 0.0))
-            np.minimum(distance, d, out=distance)
+        if self.reach is None:
+            distance = np.full((r1 - r0, nj), np.inf)
+            for fp in self._footprints:
+                np.minimum(distance, _distance(fp, self.axis[r0:r1, None],
+                                               self.axis_y[None, :]), out=distance)
+        else:
+            distance = self._near(r0, r1)
         self.clearance[r0:r1] = distance - BASE_RADIUS
         self._filled = r1
         return self.ready
+
+    def _near(self, r0: int, r1: int) -> np.ndarray:
+        """Rows r0:r1's distance to the footprints, capped at `reach`: each
+        footprint measured only on the cells its extent plus `reach` covers (those
+        outside are farther than `reach` from it)."""
+        reach, ax, ay = self.reach, self.axis, self.axis_y
+        distance = np.full((r1 - r0, len(ay)), float(reach))
+        if not self._footprints:
+            return distance
+        x, y, hx, hy = np.array([(x, y, *((e, e) if kind == "circle" else e))
+                                 for kind, x, y, e in self._footprints]).T
+        i0 = np.maximum(np.searchsorted(ax, x - hx - reach), r0).tolist()
+        i1 = np.minimum(np.searchsorted(ax, x + hx + reach, "right"), r1).tolist()
+        j0 = np.searchsorted(ay, y - hy - reach).tolist()
+        j1 = np.searchsorted(ay, y + hy + reach, "right").tolist()
+        for k, fp in enumerate(self._footprints):
+            if i0[k] < i1[k] and j0[k] < j1[k]:
+                block = distance[i0[k] - r0:i1[k] - r0, j0[k]:j1[k]]
+                np.minimum(block, _distance(fp, ax[i0[k]:i1[k], None],
+                                            ay[None, j0[k]:j1[k]]), out=block)
+        return distance
 
     @property
     def X(self) -> np.ndarray:
@@ -338,10 +370,11 @@ class Navigator:
         return best if best is not None else self.map.point(i, j)
 
 
-def route_navigator(obstacles, room_size: float, goal, waist_limit: float) -> Navigator:
+def route_navigator(obstacles, room_size: float, goal, waist_limit: float,
+                    reach: float | None = None) -> Navigator:
     """The pilot's navigator on a room of `room_size` (m): routes keeping
     ROUTE_CLEARANCE where they can, to base positions from which the waist, within
     +-`waist_limit`, points the arm at the goal; deferred (the pilot spreads its
-    work over its checks, `Navigator.advance`)."""
-    return Navigator(BaseMap(obstacles, 0.0, room_size), goal, comfort=ROUTE_CLEARANCE,
-                     waist_limit=waist_limit, deferred=True)
+    work over its checks, `Navigator.advance`). `reach`: the base map's."""
+    return Navigator(BaseMap(obstacles, 0.0, room_size, reach=reach), goal,
+                     comfort=ROUTE_CLEARANCE, waist_limit=waist_limit, deferred=True)

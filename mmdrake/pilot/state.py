@@ -156,7 +156,9 @@ class Plans:
     (an object with `advance(budget)`, `done` and `motion`, as
     `motion_plan.ReachPlan`). `prepare` makes the navigator and gives both
     searches their budget before the start; `work` then gives them their budget
-    at each check, once a check (Drake evaluates a check's transition twice).
+    at each check, once a check (Drake evaluates a check's transition twice); a
+    navigator that plans again as its map grows (`refresh(budget)`, as
+    `MapNavigator`) gets the navigator's budget at every check once ready.
     What the checks see is a function of the check's number alone (`planning_at`,
     `navigator(check)`: the check each search ended at is kept), so a diagram
     simulated again makes the same run. Without `prepare` the navigator is made
@@ -175,6 +177,7 @@ class Plans:
         self.reach = horizontal_reach(self.goal[2]) - timed_slack(self.goal[2])
         self._make_navigator = navigator
         self._navigator = None
+        self._refresh = None
         self._worked = -1  # the last check given its budget
         # The checks (-1: before the start) from which the search is done or stopped,
         # and the navigator ready.
@@ -198,6 +201,8 @@ class Plans:
             self._make_navigator = None
             if getattr(self._navigator, "ready", True) is False:
                 self._navigator_ready = math.inf
+            # A navigator that plans again as its map grows (`MapNavigator`).
+            self._refresh = getattr(self._navigator, "refresh", None)
 
     def prepare(self):
         """The navigator made; both searches their budgets before the start."""
@@ -206,8 +211,11 @@ class Plans:
 
     def _work(self, check: int, cells: int, units: int | None):
         nav = self._navigator
-        if self._navigator_ready > check and not nav.ready and nav.advance(cells):
-            self._navigator_ready = check
+        if self._navigator_ready > check:
+            if not nav.ready and nav.advance(cells):
+                self._navigator_ready = check
+        elif self._refresh is not None:
+            self._refresh(cells)
         search = self.search
         if units and self._search_done > check and (search.done or
                                                      search.advance(units)):

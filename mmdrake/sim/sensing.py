@@ -19,7 +19,7 @@ from mmdrake.perception.heading_camera import add_heading_cameras
 from mmdrake.perception.map_navigator import MapNavigator
 from mmdrake.perception.obstacle_map import REGION_NAMES, ObstacleMap
 from mmdrake.perception.sonar import SonarRing
-from mmdrake.perception.wrist_camera import add_wrist_camera
+from mmdrake.perception.wrist_camera import add_wrist_camera, warm_up
 from mmdrake.pilot.navigator import route_navigator
 from mmdrake.pilot.state import PilotEvent
 from mmdrake.sim import config as sc
@@ -114,3 +114,14 @@ def perception_report(built, report: dict) -> dict:
     return {"source": "sensors", "map_points": len(m),
             "sensed_obstacles": [n for n in names if n not in unsensed],
             "unsensed_obstacles": unsensed, "failure_cause": cause}
+
+
+def warm_up_cameras(built, root_context):
+    """In sensed mode, the cameras' renderer's first images made in the
+    simulator's context `root_context` before the start (`wrist_camera.warm_up`):
+    its image, or None without sensors."""
+    if "obstacle_map" not in built.systems:
+        return None
+    sg = built.scene_graph
+    query = sg.get_query_output_port().Eval(sg.GetMyContextFromRoot(root_context))
+    return warm_up(query, built.scenario.room.size)

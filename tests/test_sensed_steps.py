@@ -1,0 +1,65 @@
+"""The sensed mode's work kept out of the control steps' way (issue 19's
+deadline in sensed mode): the navigator's plans measured near the map's points
+and spread over the pilot's checks, the renderer's first images before the start."""
+
+import math
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+
+from mmdrake.core.robot import BASE_RADIUS
+from mmdrake.perception.map_navigator import MEASURED, POINT_RADIUS, _Circle
+from mmdrake.pilot.navigator import route_navigator
+from mmdrake.sim import sensing, session
+from mmdrake.sim.builder import build_diagram
+from mmdrake.sim.loading import scenario_from_data
+
+
+def test_the_map_navigators_clearance_measured_near_its_points_plans_as_the_whole():
+    """The base map measures each point's clearance only within MEASURED: the
+    routes' costs and waypoints are those of the map measured everywhere."""
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        points = [_Circle(float(x), float(y), POINT_RADIUS)
+                  for x, y in rng.uniform(0.0, 8.0, (60, 2))]
+        goal = [*rng.uniform(1.0, 7.0, 2), 0.6]
+        whole, near = (route_navigator(points, 8.0, goal, math.pi, reach=r)
+                       for r in (None, MEASURED))
+        cap = MEASURED - BASE_RADIUS
+        assert np.allclose(near.map.clearance, np.minimum(whole.map.clearance, cap),
+                           rtol=0.0, atol=1e-12)
+        assert (whole.map.clearance > cap + 0.1).sum() > 2000  # the cap reached
+        assert np.array_equal(whole.cost, near.cost)
+        assert np.isfinite(whole.cost).sum() > 1000
+        for x, y in rng.uniform(0.5, 7.5, (40, 2)):
+            a, b = whole.waypoint(x, y), near.waypoint(x, y)
+            assert (a is None and b is None) or np.array_equal(a, b)
+
+
+def _crate(duration=2.0):
+    return scenario_from_data(dict(
+        name="sensed_crate", method="default", duration=duration, seed=0,
+        start=dict(base_x=1.0, base_y=1.0), goal=[3.6, 1.2, 0.6],
+        room=dict(size=[5.0, 3.0]),
+        obstacles=[dict(name="crate", position=[2.2, 1.9, 0.4],
+                        shape={"__tag__": "Box", "size": [0.4, 0.6, 0.8]})],
+        perception=dict(source="sensors")), source="test")
+
+
+def test_the_warm_up_image_sees_every_obstacle_from_above():
+    built = build_diagram(_crate())
+    image = sensing.warm_up_cameras(built, Simulator(built.diagram).get_context())
+    depth = np.asarray(image.data).reshape(image.height(), image.width())
+    seen = np.isfinite(depth) & (depth > 0)
+    assert seen.any() and seen.mean() < 0.05  # the crate, small in a view of the room
+    # The crate's top (0.8 m) at the camera's height less its depth.
+    height = 0.5 * 5.0 + 1.0 + 3.0
+    assert abs(np.min(depth[seen]) - (height - 0.8)) < 0.02
+
+
+def test_a_sensed_run_is_the_same_with_and_without_the_warm_up(monkeypatch):
+    warm = session.run_scenario(_crate())
+    monkeypatch.setattr(sensing, "warm_up_cameras", lambda built, context: None)
+    cold = session.run_scenario(_crate())
+    assert warm.built.systems["obstacle_map"].updates > 10
+    assert np.array_equal(warm.trajectory["q"], cold.trajectory["q"])
