@@ -15,7 +15,8 @@ within CLEAR_ELEVATION of that height), at the cone's edge toward a neighbour
 that read a surface nearer (`_shift`), and clears its cone to BUMPER_MARGIN
 short of the echo. For each camera's image it takes out the map points the
 image shows empty (nearer the camera than what their pixel measured, by more
-than CLEAR_TOLERANCE: `DepthProjection.free`) and puts in the image's points. Its
+than CLEAR_TOLERANCE: `DepthProjection.free`) and puts in the image's points
+(one per CAMERA_CELL, finer than the sonar's: `voxel_map`). Its
 `proximity` output is the avoid schema's `Proximity` computed from the map
 instead of the obstacles: the signed distances of the map points near the robot
 to the robot's geometries (`point_distance`, SceneGraph's
@@ -42,7 +43,7 @@ from mmdrake.core.optional_input import OptionalInput
 from mmdrake.core.robot import RobotModel
 from mmdrake.perception import heading_camera, sonar
 from mmdrake.perception.point_distance import shape_params, signed_distances
-from mmdrake.perception.voxel_map import VOXEL, VoxelMap, cap
+from mmdrake.perception.voxel_map import CAMERA_VOXEL, VOXEL, VoxelMap, cap
 from mmdrake.perception.wrist_camera import CAMERA_PERIOD, DepthProjection
 
 # s: the map takes in the sensors' news this often (the camera's period: with the
@@ -73,6 +74,9 @@ DAMPER_MARGIN = 0.02
 # m: a map point this much nearer a camera than the depth its pixel (and the
 # pixel's neighbours) measured lies in space the camera sees empty: it goes
 CLEAR_TOLERANCE = VOXEL
+# m: the cell the cameras' points are kept in (VOXEL: in the sonar's cells, the
+# first point of either kept)
+CAMERA_CELL = CAMERA_VOXEL
 SEEN_TOLERANCE = 0.03  # m: a camera point this near an obstacle's surface has seen it
 SEEN_SAMPLES = 300  # (count): an image's new points checked for the obstacles seen, at most
 
@@ -273,7 +277,7 @@ class ObstacleMap(LeafSystem):
         if len(m):
             m = m.without(projection.free(m.points, depth.data, X_WC, CLEAR_TOLERANCE))
         before = len(m)
-        m = m.added(points)
+        m = m.added(points, cell=CAMERA_CELL)
         if len(m) == before or len(m.seen) == len(self._obstacle_index):
             return m
         query = self._query.Eval(context)

@@ -1,4 +1,12 @@
-"""The obstacle map: the sensed points, one per VOXEL-sized cell, with distance queries.
+"""The obstacle map: the sensed points, one per cell, with distance queries.
+
+A sonar echo's points are kept one per VOXEL cell (they stand for a cone's cap:
+the beam gives no direction within it), a camera's one per CAMERA_VOXEL cell, in
+cells keyed apart. The map's distance to the robot is its nearest kept point's,
+and a surface lies nearer than that between the points kept on it (beside a
+convex part, by up to about the points' spacing where the surface's nearest
+point falls between them): the cameras' finer cell keeps that excess within
+the velocity damper's margin over the truth's (`obstacle_map.DAMPER_MARGIN`).
 
 A value (each change makes a new map), so it can sit in a Drake state and be
 copied with a context: `added` puts points in (the first in each cell),
@@ -14,7 +22,8 @@ import math
 
 import numpy as np
 
-VOXEL = 0.08  # m: the map's cell (one sensed point kept in each)
+VOXEL = 0.08  # m: the map's cell for the sonar's echoes (one point kept in each)
+CAMERA_VOXEL = 0.05  # m: the map's cell for the cameras' points
 _OFFSET = 1 << 20  # cells: the keys' offset (the map spans +-52 km)
 
 
@@ -40,14 +49,17 @@ class VoxelMap:
         """Itself: a map is never changed in place."""
         return self
 
-    def added(self, points: np.ndarray, seen=()) -> VoxelMap:
-        """The map with `points` (N x 3) in (one per cell) and `seen` obstacles."""
+    def added(self, points: np.ndarray, seen=(), cell: float = VOXEL) -> VoxelMap:
+        """The map with `points` (N x 3) in (one per `cell`: VOXEL, or another
+        size, whose cells are keyed apart from VOXEL's) and `seen` obstacles."""
         seen = self.seen | frozenset(seen)
         points = np.asarray(points, dtype=float).reshape(-1, 3)
         if not len(points):
             return self if seen == self.seen else VoxelMap(self.keys, self.points, seen)
-        cells = np.floor(points / VOXEL)
+        cells = np.floor(points / cell)
         keys, first = np.unique(_keys(cells), return_index=True)
+        if cell != VOXEL:  # the other cells' keys: negative
+            keys = -1 - keys
         new = ~np.isin(keys, self.keys, assume_unique=True)
         if not new.any():
             return self if seen == self.seen else VoxelMap(self.keys, self.points, seen)
