@@ -49,6 +49,8 @@ INSERT_SPEED = 0.3  # m/s: the base's top speed from the approach to the pose's 
 REACH_REPULSION = 0.1  # (factor): the repulsive fields in the last centimetres
 FALLBACK_NEAR = 1.0  # m: the pose in reserve handed over with the base this near it
 FALLBACK_WAIST = 1.5  # rad: the waist farther from the pose's at the motion's end: hand it
+PATH_START = 0.15  # m: a pose with a planned path: handed with the base this near its start
+VIA_DONE = 0.03  # m + rad: the robot this near a path's waypoint is pulled to the next
 
 _HELD = dict(goal_scale=0.0, circulation_scale=0.0, repulsion_scale=CONFIGURE_REPULSION,
              configuration_gain=CONFIGURE_GAIN)
@@ -58,13 +60,13 @@ FINAL_POSE_SETTINGS = {
     Stage.REACH: dict(circulation_scale=0.0, repulsion_scale=REACH_REPULSION)}
 
 
-def place(stage: Stage, plans: Plans) -> tuple[float, float] | None:
-    """Where the base is held (CONFIGURE: the approach; INSERT and REACH: the
-    pose's place, the final pose's or the one in reserve), or None in any other
-    stage."""
+def place(stage: Stage, plans: Plans, via: int = 0) -> tuple[float, float] | None:
+    """Where the base is held (CONFIGURE: the approach, or with a planned path its
+    waypoint `via`; INSERT and REACH: the pose's place, the final pose's or the one
+    in reserve), or None in any other stage."""
     pose = plans.final or plans.fallback
     if stage == Stage.CONFIGURE:
-        return pose.approach
+        return pose.waypoint(via)[0] if pose.path else pose.approach
     if stage in (Stage.INSERT, Stage.REACH):
         return pose.base
     return None
@@ -76,11 +78,21 @@ def fallback_start(s: PilotState, r: Reading, plans: Plans,
     FALLBACK_NEAR of the base: CONFIGURE with it (where the stalled reactive layer
     would unwind the waist, take a route or escape). `wound` (the timed motion
     done): only if the waist must turn the long way round to the goal's bearing
-    (`Reading.detour`) and is more than FALLBACK_WAIST from the pose's."""
+    (`Reading.detour`) and is more than FALLBACK_WAIST from the pose's. A pose with
+    a planned path (from the timed motion's end, the arm tucked): only when the
+    timed motion is done (`wound`) with the base within PATH_START of its start."""
     pose = plans.fallback
     if pose is None or s.fallbacks or math.hypot(
             pose.base[0] - r.base[0], pose.base[1] - r.base[1]) > FALLBACK_NEAR:
         return None
+    if pose.path:
+        start = pose.waypoint(0)[0]
+        if not wound or math.hypot(start[0] - r.base[0],
+                                   start[1] - r.base[1]) > PATH_START:
+            return None
+        return configure_start(dataclasses.replace(s, fallbacks=1), r, "the timed "
+                               "motion done: a collision-free pose in reserve among "
+                               "obstacles, along a path planned in joint space")
     if wound and (not r.detour or abs(r.waist - pose.arm[0]) <= FALLBACK_WAIST):
         return None
     why = (f"the waist {abs(r.waist - pose.arm[0]):.2f} rad from the pose's" if wound
@@ -96,7 +108,30 @@ def configure_start(s: PilotState, r: Reading, why: str) -> Transition:
                route_best=r.configuration_error + r.approach_offset, route_time=r.time)
 
 
+def _follow(s: PilotState, r: Reading, rules: Rules, pose) -> Transition | None:
+    """Along a planned path, before its last waypoint: the next waypoint once within
+    VIA_DONE of this one; INSERT when no progress is made for `patience`."""
+    if s.via >= len(pose.path) - 1:
+        return None
+    t = r.time
+    if r.via_offset < VIA_DONE:
+        return dataclasses.replace(s, via=s.via + 1, route_best=math.inf,
+                                   route_time=t), ()
+    if r.via_offset < s.route_best - rules.progress:
+        return dataclasses.replace(s, route_best=r.via_offset, route_time=t), ()
+    if passed(t - s.route_time, rules.patience):
+        return _to(s, t, "insert", f"no progress along the planned path for "
+                   f"{rules.patience:.1f} s at its waypoint {s.via} of "
+                   f"{len(pose.path) - 1}: the base driven {r.final_offset:.2f} m "
+                   "straight to the final pose's place, the arm held in the pose",
+                   stage=Stage.INSERT, route_best=r.final_offset, route_time=t)
+    return s, ()
+
+
 def _configure(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:
+    pose = plans.final or plans.fallback
+    if pose.path and (along := _follow(s, r, rules, pose)) is not None:
+        return along
     t = r.time
     left = r.configuration_error + r.approach_offset  # rad + m: what is left to do
     if left < s.route_best - rules.progress:

@@ -66,6 +66,7 @@ class PilotState:
     glide_time: float = 0.0  # s: when the waypoint moved
     index: int = 0  # the timed motion's state last found nearest the base
     fallbacks: int = 0  # the pose in reserve handed to the arm (0 or 1)
+    via: int = 0  # the final pose's planned path: the waypoint the robot is pulled to
 
     def to_vector(self) -> np.ndarray:
         return np.array([float(getattr(self, f.name)) for f in _FIELDS])
@@ -79,6 +80,7 @@ _FIELDS = dataclasses.fields(PilotState)
 _CASTS = {"Stage": lambda v: Stage(int(v)), "int": int, "float": float}
 _FIELD_CASTS = tuple(_CASTS[f.type] for f in _FIELDS)
 INDEX_ENTRY = [f.name for f in _FIELDS].index("index")  # `index`'s place in the vector
+VIA_ENTRY = [f.name for f in _FIELDS].index("via")  # `via`'s place in the vector
 
 
 Transition = tuple[PilotState, tuple[PilotEvent, ...]]
@@ -108,6 +110,7 @@ class Reading:
     configuration_error: float = 0.0  # rad: the arm's distance to the final pose's joints
     approach_offset: float = 0.0  # m: the base's distance to the final pose's approach
     final_offset: float = 0.0  # m: the base's distance to the final pose's base
+    via_offset: float = 0.0  # m + rad: the base's and the arm's to the path's waypoint
     threat: float = 0.0  # avoid-moving-obstacle's threat: > 0, a moving obstacle approaches
 
 
@@ -138,6 +141,12 @@ class FinalPose:
     approach: tuple[float, float]  # m: the base's place before the arm goes in
     carry: tuple[float, ...] = ()  # rad: the arm on the way (the pose's, folded upright)
     radius: float = 0.1  # m: the timed motion ends this near the approach (1.5x: done)
+    path: tuple[tuple[float, ...], ...] = ()  # the way there (`joint_path`): (x, y, arm)s
+
+    def waypoint(self, via: int) -> tuple[tuple[float, float], tuple[float, ...]]:
+        """The base's place and the arm's joints of the path's waypoint `via`."""
+        w = self.path[min(via, len(self.path) - 1)]
+        return (w[0], w[1]), tuple(w[2:])
 
 
 PRESTART_PLAN = 30000  # (units of work): the timed motion's search before the start

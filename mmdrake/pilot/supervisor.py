@@ -36,6 +36,7 @@ from mmdrake.pilot.navigator import Navigator
 from mmdrake.pilot.stages import ROUTE_LOOKAHEAD, aim, schema_settings, step
 from mmdrake.pilot.state import (
     INDEX_ENTRY,
+    VIA_ENTRY,
     FinalPose,
     PilotEvent,
     PilotState,
@@ -211,22 +212,31 @@ class Pilot(LeafSystem):
         """The state's `index` (the timed motion's state last found nearest)."""
         return int(context.get_discrete_state(self._state).GetAtIndex(INDEX_ENTRY))
 
+    def _via(self, context) -> int:
+        """The state's `via` (the planned path's waypoint pulled to)."""
+        return int(context.get_discrete_state(self._state).GetAtIndex(VIA_ENTRY))
+
     def _reading(self, context) -> Reading:
         q = self._position_port.Eval(context)
         bx, by = q[self._i_xy]
         dx, dy = self._plans.goal[:2] - q[self._i_xy]
         detour = waist_detour(q[self._i_waist], math.atan2(dy, dx), self._waist_limit,
                               reach=arm_reach(*q[self._i_bend]))
-        error = offset = approach = 0.0
+        error = offset = approach = via = 0.0
         if (pose := self._pose) is not None:
             error = float(np.linalg.norm(np.asarray(pose.arm) - q[self._i_arm]))
             offset = math.hypot(pose.base[0] - bx, pose.base[1] - by)
             approach = math.hypot(pose.approach[0] - bx, pose.approach[1] - by)
+            if pose.path:
+                place, arm = pose.waypoint(self._via(context))
+                via = math.hypot(place[0] - bx, place[1] - by) + float(
+                    np.linalg.norm(np.asarray(arm) - q[self._i_arm]))
         return Reading(time=context.get_time(),
                        goal_distance=float(self._distance_port.Eval(context)[0]),
                        base=(float(bx), float(by)), waist=float(q[self._i_waist]),
                        detour=detour, configuration_error=error, final_offset=offset,
-                       approach_offset=approach, threat=float(self._threat.value(context)))
+                       approach_offset=approach, via_offset=via,
+                       threat=float(self._threat.value(context)))
 
     def _transition(self, context):
         # Drake asks for a check's transition twice (the events' update, then the
@@ -282,7 +292,8 @@ class Pilot(LeafSystem):
         """`tracking.track_command` at the timed motion's state nearest the base
         while it is driven, zero rates while it is planned, else zeros."""
         stage = self._stage(context)
-        held = place(stage, self._plans) if self._pose is not None else None
+        held = (place(stage, self._plans, self._via(context)) if self._pose is not None
+                else None)
         if held is not None:
             q = self._position_port.Eval(context)
             bx, by = q[self._i_xy]
@@ -306,7 +317,8 @@ class Pilot(LeafSystem):
 
     def _calc_configuration(self, context, output):
         """The final pose's arm joints, its carry pose in stage TIMED and in CONFIGURE
-        until the base is at the approach; zeros without;
+        until the base is at the approach (with a planned path, in CONFIGURE its
+        waypoint's); zeros without;
         in stage TUCKED the arm upright, the waist at the gap's span's angle."""
         final, stage = self._pose, self._stage(context)
         if stage == Stage.TUCKED:
@@ -316,6 +328,9 @@ class Pilot(LeafSystem):
             return
         if final is None:
             output.SetFromVector(np.zeros(len(self._i_arm)))
+            return
+        if stage == Stage.CONFIGURE and final.path:
+            output.SetFromVector(final.waypoint(self._via(context))[1])
             return
         carried = stage in (Stage.TIMED, Stage.YIELD) or (
             stage == Stage.CONFIGURE and self._away(context))

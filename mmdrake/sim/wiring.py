@@ -229,7 +229,7 @@ class Wiring:
                 known, room, s.goal, start, waist, base_target=target, carried=False),
             initial_events=tuple(self.pilot_events), waist_margin=JOINT_LIMIT_MARGIN,
             final=final, gaps=gaps, fallback=None if self.sensed or final is not None
-            else fallback_pose(robot, s, known)),
+            else fallback_pose(robot, s, known, gaps)),
             "pilot", goal_distance=self.out("move_to_goal", "goal_distance"),
             position=self.position)
         steer = s.controller.move_to_goal.steer_gain
