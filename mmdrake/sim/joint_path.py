@@ -13,8 +13,8 @@ waypoint joined straight to the farthest later one it sees), each piece made
 into moves of the base alone and of the arm alone (the pilot drives the base
 and pulls the arm apart: their moves at once would not keep to the checked
 line), and cut into waypoints at most VIA_STEP apart, which the pilot hands out
-one after the other (`final_pose`). The work is counted in poses checked (`budget`): bounded, and the
-same scene gives the same path.
+one after the other (`final_pose`). The work is counted in poses checked
+(`budget`): bounded, and the same scene gives the same path.
 """
 
 from __future__ import annotations
