@@ -48,6 +48,7 @@ from mmdrake.pilot.final_pose import (
     configure_start,
     fallback_start,
 )
+from mmdrake.pilot.retuck import retuck_start, tuck_switch
 from mmdrake.pilot.state import (
     PLAN_BUDGET,
     PilotState,
@@ -60,7 +61,6 @@ from mmdrake.pilot.state import (
 )
 from mmdrake.pilot.state import transition_to as _to
 from mmdrake.pilot.tracking import nearest_state
-from mmdrake.pilot.tuck import span_at
 
 FINAL_RANGE = 0.25  # m: a stall nearer the goal than this starts the final approach
 FINAL_REPULSION = 0.1  # (factor): the repulsive fields' scale in the final approach
@@ -313,12 +313,13 @@ def _timed(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:
         return configure_start(s, r, f"no progress along the timed motion for "
                                f"{rules.patience:.1f} s, {remaining:.2f} m short")
     if _route_stalled(s, r, rules):
-        return fallback_start(s, r, plans, wound=True) or _to(
+        return fallback_start(s, r, plans, wound=True) or retuck_start(
+            s, t, float(remaining)) or _to(
             s, t, "route stalled", f"no progress along the timed motion, nor of the end "
             f"effector toward the goal, for {rules.patience:.1f} s: the schemas take "
             f"the base back, {remaining:.2f} m short of its end", stage=Stage.NOMINAL,
             best=math.inf, best_time=t)
-    return _tuck_switch(s, t, plans)
+    return tuck_switch(s, t, plans)
 
 
 def _yield(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:
@@ -335,23 +336,6 @@ def _yield(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:
     return _to(s, t, "resume", f"nothing approaching for {RESUME_AFTER:.1f} s: the "
                f"timed motion resumed, {plans.arc[-1] - plans.arc[i]:.2f} m to its end",
                stage=Stage.TIMED, index=i, route_time=t, best_time=t)
-
-
-def _tuck_switch(s: PilotState, t: float, plans: Plans) -> Transition:
-    """TIMED and TUCKED on the timed motion: tucked within a span (a gap's, or
-    one of hanging obstacles, whose fourth entry says so)."""
-    if not plans.tuck_spans:
-        return s, ()
-    span = span_at(plans.tuck_spans, float(plans.arc[s.index]))
-    if span is not None and s.stage == Stage.TIMED:
-        what = span[3] if len(span) > 3 else "a gap between walls"
-        return _to(s, t, "tuck", f"{what} ahead, {span[1] - span[0]:.2f} m "
-                   "of the timed motion: the arm tucked over the base through it",
-                   stage=Stage.TUCKED)
-    if span is None and s.stage == Stage.TUCKED:
-        return _to(s, t, "untuck", "past the gap: the goal's pull back on",
-                   stage=Stage.TIMED)
-    return s, ()
 
 
 def _planning(s: PilotState, r: Reading, rules: Rules, plans: Plans) -> Transition:

@@ -67,6 +67,7 @@ class PilotState:
     index: int = 0  # the timed motion's state last found nearest the base
     fallbacks: int = 0  # the pose in reserve handed to the arm (0 or 1)
     via: int = 0  # the final pose's planned path: the waypoint the robot is pulled to
+    retucked: int = 0  # the arm tucked for the rest of the timed motion after a stall
 
     def to_vector(self) -> np.ndarray:
         return np.array([float(getattr(self, f.name)) for f in _FIELDS])

@@ -33,6 +33,7 @@ from mmdrake.pilot.config import PilotConfig
 from mmdrake.pilot.final_pose import INSERT_SPEED, UNFOLD_NEAR, place
 from mmdrake.pilot.motion_plan import TimedMotion
 from mmdrake.pilot.navigator import Navigator
+from mmdrake.pilot.retuck import tucked
 from mmdrake.pilot.stages import ROUTE_LOOKAHEAD, aim, schema_settings, step
 from mmdrake.pilot.state import (
     INDEX_ENTRY,
@@ -308,6 +309,10 @@ class Pilot(LeafSystem):
             output.SetFromVector([0.0, 0.0, 0.0])
             return
         q = self._position_port.Eval(context)
+        if stage == Stage.TUCKED and self.state(context).retucked and not tucked(
+                q[self._i_arm]):  # the base held while the arm tucks
+            output.SetFromVector([0.0, 0.0, 1.0])
+            return
         bx, by = q[self._i_xy]
         steer = q[self._i_steer]
         motion = self._plans.motion
@@ -319,12 +324,16 @@ class Pilot(LeafSystem):
         """The final pose's arm joints, its carry pose in stage TIMED and in CONFIGURE
         until the base is at the approach (with a planned path, in CONFIGURE its
         waypoint's); zeros without;
-        in stage TUCKED the arm upright, the waist at the gap's span's angle."""
+        in stage TUCKED the arm upright, the waist at the gap's span's angle (held
+        where it is when tucked after a stall, `retuck`)."""
         final, stage = self._pose, self._stage(context)
         if stage == Stage.TUCKED:
             span = span_at(self._plans.tuck_spans,
                            float(self._plans.arc[self._index(context)]))
-            output.SetFromVector([0.0 if span is None else span[2], 0.0, 0.0, 0.0, 0.0])
+            waist = 0.0 if span is None else span[2]
+            if span is None and self.state(context).retucked:  # the waist held
+                waist = float(self._position_port.Eval(context)[self._i_waist])
+            output.SetFromVector([waist, 0.0, 0.0, 0.0, 0.0])
             return
         if final is None:
             output.SetFromVector(np.zeros(len(self._i_arm)))

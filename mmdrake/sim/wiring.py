@@ -235,7 +235,7 @@ class Wiring:
         steer = s.controller.move_to_goal.steer_gain
         self.add_schema(MoveToWaypoint(robot, steer_gain=steer), "move_to_waypoint",
                         position=self.position, waypoint=pilot.GetOutputPort("waypoint"))
-        if final is not None or fps or carried or pilot.fallback is not None:
+        if config.plan_first or final is not None or pilot.fallback is not None:
             self.add_schema(MoveToConfiguration(robot, gain=CONFIGURE_GAIN),
                             "move_to_configuration", position=self.position,
                             target=pilot.GetOutputPort("configuration"),
