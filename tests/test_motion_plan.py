@@ -135,7 +135,8 @@ def test_the_pilot_drives_the_base_along_its_timed_motion():
 
 def test_the_pilot_hands_a_stalled_timed_motion_back_to_the_schemas():
     """A base that does not move along its timed motion (here held in place) is
-    handed back after the patience (1.5 s): the stall is the schemas' to handle."""
+    handed back after the patience (1.5 s) twice (the arm tucked after the first):
+    the stall is the schemas' to handle."""
     from pydrake.systems.analysis import Simulator
 
     from mmdrake.core.robot import make_robot_plant
@@ -155,10 +156,12 @@ def test_the_pilot_hands_a_stalled_timed_motion_back_to_the_schemas():
     command = pilot.GetOutputPort("base_command").Eval(pilot.GetMyContextFromRoot(
         simulator.get_context()))
     assert command[2] == 1.0 and command[1] == pytest.approx(1.0)
-    simulator.AdvanceTo(2.5)
+    simulator.AdvanceTo(4.0)
     events = pilot.events(simulator.get_context())
-    assert [e.action for e in events] == ["route", "route stalled"]
-    stalled = events[1].time
-    assert 1.5 <= stalled <= 1.6 + 1e-9
+    # Stalled 2 m short: first the arm tucked for the rest of the motion (`retuck`;
+    # upright here already), then, stalled again, handed back.
+    assert [e.action for e in events] == ["route", "tuck", "route stalled"]
+    assert 1.5 <= events[1].time <= 1.6 + 1e-9
+    assert 3.0 <= events[2].time <= 3.2 + 1e-9
     command = pilot.GetOutputPort("base_command").Eval(context)
     assert list(command) == [0.0, 0.0, 0.0]

@@ -256,7 +256,9 @@ def test_the_timed_motion_is_done_within_the_arms_reach_or_at_its_end():
 
 def test_a_stalled_timed_motion_hands_the_base_back_to_the_schemas():
     motion = straight_motion()
-    new, events = step(driving(motion), reading(1.5, d=3.0), RULES, plans(None, motion))
+    # Tucked after a first stall far from the motion's end (`retuck`): the next one.
+    new, events = step(driving(motion, retucked=1), reading(1.5, d=3.0), RULES,
+                       plans(None, motion))
     assert new.stage == Stage.NOMINAL and new.best_time == 1.5
     assert actions(events) == ["route stalled"]
     closing = driving(motion, best_time=1.0)
