@@ -78,7 +78,8 @@ def fallback_start(s: PilotState, r: Reading, plans: Plans,
     FALLBACK_NEAR of the base: CONFIGURE with it (where the stalled reactive layer
     would unwind the waist, take a route or escape). `wound` (the timed motion
     done): only if the waist must turn the long way round to the goal's bearing
-    (`Reading.detour`) and is more than FALLBACK_WAIST from the pose's. A pose with
+    (`Reading.detour`) and is more than FALLBACK_WAIST from the pose's, or the arm
+    is tucked after a stall (`retuck`: the pose unfolds from there). A pose with
     a planned path (from the timed motion's end, the arm tucked): only when the
     timed motion is done (`wound`) with the base within PATH_START of its start."""
     pose = plans.fallback
@@ -93,10 +94,13 @@ def fallback_start(s: PilotState, r: Reading, plans: Plans,
         return configure_start(dataclasses.replace(s, fallbacks=1), r, "the timed "
                                "motion done: a collision-free pose in reserve among "
                                "obstacles, along a path planned in joint space")
-    if wound and (not r.detour or abs(r.waist - pose.arm[0]) <= FALLBACK_WAIST):
+    if wound and not s.retucked and (not r.detour
+                                     or abs(r.waist - pose.arm[0]) <= FALLBACK_WAIST):
         return None
     why = (f"the waist {abs(r.waist - pose.arm[0]):.2f} rad from the pose's" if wound
            else f"no progress for the patience at {s.best:.2f} m from the goal")
+    if wound and s.retucked:
+        why = "the arm tucked after a stall of the timed motion"
     return configure_start(dataclasses.replace(s, fallbacks=1), r,
                            f"{why}: a collision-free pose in reserve among obstacles")
 
