@@ -229,13 +229,13 @@ class Wiring:
                 known, room, s.goal, start, waist, base_target=target, carried=False),
             initial_events=tuple(self.pilot_events), waist_margin=JOINT_LIMIT_MARGIN,
             final=final, gaps=gaps, fallback=None if self.sensed or final is not None
-            else fallback_pose(robot, s, known)),
+            else fallback_pose(robot, s, known, gaps)),
             "pilot", goal_distance=self.out("move_to_goal", "goal_distance"),
             position=self.position)
         steer = s.controller.move_to_goal.steer_gain
         self.add_schema(MoveToWaypoint(robot, steer_gain=steer), "move_to_waypoint",
                         position=self.position, waypoint=pilot.GetOutputPort("waypoint"))
-        if final is not None or fps or carried or pilot.fallback is not None:
+        if config.plan_first or final is not None or pilot.fallback is not None:
             self.add_schema(MoveToConfiguration(robot, gain=CONFIGURE_GAIN),
                             "move_to_configuration", position=self.position,
                             target=pilot.GetOutputPort("configuration"),
