@@ -9,13 +9,12 @@ gigabytes, names that leave `out/`, goals no base position reaches, duplicate ke
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from mmdrake.sim import limits
+from mmdrake.sim import limits, session
 from mmdrake.sim.config import ScenarioError
 from mmdrake.sim.loading import scenario_from_data, scenario_from_text
 from mmdrake.tools import cli
@@ -146,9 +145,9 @@ def test_bad_input_exit_2_and_one_line(case, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     path = tmp_path / "s.yaml"
     path.write_text(text)
-    t0 = time.perf_counter()
+    # Rejected before any work: the diagram is never built.
+    monkeypatch.setattr(session, "build_diagram", _never_built)
     rc = cli.main(["run", str(path), "--no-html", "--no-figures", "--no-svg", "-q"])
-    elapsed = time.perf_counter() - t0
     err = capsys.readouterr().err
     lines = err.splitlines()
     assert rc == 2, err
@@ -157,8 +156,11 @@ def test_bad_input_exit_2_and_one_line(case, tmp_path, capsys, monkeypatch):
     assert lines[0].startswith(head), err
     assert problem in lines[0], err
     assert len(lines[0]) < 400, err
-    assert elapsed < 10, elapsed
     assert not (tmp_path / "out").exists()
+
+
+def _never_built(*args, **kwargs):
+    raise AssertionError("the diagram was built for a bad input")
 
 
 def test_a_big_file_is_refused_before_it_is_read(tmp_path, capsys):
@@ -314,8 +316,8 @@ def test_a_big_room_runs_without_the_pilot():
     assert run_scenario(s).report["simulated_time"] == pytest.approx(1.0, abs=0.02)
 
 
-def test_the_most_obstacles_load_and_run_quickly():
-    """MAX_OBSTACLES in a 3 s scene: well under the 30 s that 10 000 had to meet."""
+def test_the_most_obstacles_load_and_run():
+    """MAX_OBSTACLES in a 3 s scene run to its end (their cost: `mmdrake bench`)."""
     from mmdrake.sim.session import run_scenario
 
     side = int(np.ceil(np.sqrt(limits.MAX_OBSTACLES)))
@@ -323,10 +325,8 @@ def test_the_most_obstacles_load_and_run_quickly():
         _obstacle("!Sphere {radius: 0.01}",
                   f"[{1 + 3 * (k % side) / side:.3f}, {2 + (k // side) / side:.3f}, 2.0]")
         for k in range(limits.MAX_OBSTACLES))
-    t0 = time.perf_counter()
     report = run_scenario(scenario_from_text(text)).report
     assert report["simulated_time"] == pytest.approx(3.0, abs=0.02)
-    assert time.perf_counter() - t0 < 30
 
 
 _SVG = """
