@@ -63,3 +63,28 @@ def test_a_sensed_run_is_the_same_with_and_without_the_warm_up(monkeypatch):
     cold = session.run_scenario(_crate())
     assert warm.built.systems["obstacle_map"].updates > 10
     assert np.array_equal(warm.trajectory["q"], cold.trajectory["q"])
+
+
+def test_the_circulations_read_finishes_the_plan_in_progress():
+    """The circulation takes its sense once, when obstacles come into range: its
+    read of the route finishes the plan begun on the latest map (seed 604's sense
+    from the route planned before the start took the forearm 9 cm into a sphere)."""
+    from mmdrake.perception.map_navigator import REPLAN_UPDATES, MapNavigator
+    from mmdrake.perception.voxel_map import VoxelMap
+    from mmdrake.tools import scenes
+
+    state = {"map": VoxelMap(), "updates": 0}
+    nav = MapNavigator(lambda: (state["map"], state["updates"]), 5.0, [4.0, 2.5, 0.6],
+                       math.pi)
+    nav.advance()
+    nav.finish()
+    assert nav.plans == 1  # nothing in progress: nothing done
+    wall = np.array([[2.5, y, 0.3] for y in np.arange(0.0, 4.0, 0.04)])
+    state.update(map=state["map"].added(wall), updates=REPLAN_UPDATES)
+    nav.refresh(100)
+    assert nav.plans == 1
+    nav.finish()
+    assert nav.plans == 2 and nav.cost_at(1.0, 2.5) > 4.0
+    run = session.run_scenario(scenes.make_scene(604, 3, "spheres",
+                                                 {"perception": {"source": "sensors"}}))
+    assert run.status == "reached" and run.report["min_clearance"] > 0.05

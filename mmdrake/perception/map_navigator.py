@@ -57,8 +57,9 @@ def map_footprints(m: VoxelMap) -> list:
 class MapNavigator:
     """A Navigator on the latest map (`latest()`: the map and its update count),
     planned again as it grows; the pilot reads it as its Navigator. Reads never
-    plan: a plan is made by `advance` (the first) and `refresh` (the next ones),
-    a budget at a time, and used once done."""
+    start a plan: a plan is made by `advance` (the first) and `refresh` (the next
+    ones), a budget at a time, and used once done; `finish` completes one in
+    progress at once."""
 
     def __init__(self, latest: Callable[[], tuple[VoxelMap, int]], room_size: float,
                  goal, waist_limit: float):
@@ -94,6 +95,12 @@ class MapNavigator:
         if self._next.advance(budget):
             self._navigator, self._next = self._next, None
             self.plans += 1
+
+    def finish(self):
+        """The plan being made, finished and used now (for a read that must see
+        the latest map: the circulation's sense, chosen once)."""
+        if self._next is not None:
+            self.refresh()
 
     def _current(self) -> Navigator:
         if self._navigator is None:  # read before any budget: the first plan at once
