@@ -88,3 +88,28 @@ def test_the_circulations_read_finishes_the_plan_in_progress():
     run = session.run_scenario(scenes.make_scene(604, 3, "spheres",
                                                  {"perception": {"source": "sensors"}}))
     assert run.status == "reached" and run.report["min_clearance"] > 0.05
+
+
+def _carved_everywhere(m, apex, bearing, half, free, start, elevation, margin):
+    """The cone's test on every point of the map (the definition)."""
+    v = m.points - np.asarray(apex)
+    rho = np.hypot(v[:, 0], v[:, 1])
+    az = (np.arctan2(v[:, 1], v[:, 0]) - bearing + math.pi) % (2 * math.pi) - math.pi
+    el = np.arctan2(v[:, 2], rho)
+    el_half = half if elevation is None else elevation
+    r = np.hypot(rho, v[:, 2])
+    inside = ((np.abs(az) <= half) & (np.abs(el) <= el_half) & (r < free - margin)
+              & (r >= start))
+    return m.points[~inside]
+
+
+def test_a_sonar_cone_carves_what_testing_every_point_carves():
+    """Carving tests only the points within the cone's range: the same map."""
+    from mmdrake.perception.voxel_map import VoxelMap
+    rng = np.random.default_rng(11)
+    for _ in range(500):
+        m = VoxelMap().added(rng.uniform(-3.0, 3.0, (int(rng.integers(1, 300)), 3)))
+        args = (rng.uniform(-1.0, 1.0, 3), rng.uniform(-4.0, 4.0), rng.uniform(0.05, 0.5),
+                rng.uniform(0.0, 4.0), float(rng.choice([0.0, 0.5])),
+                [None, 0.3][int(rng.integers(2))], float(rng.choice([0.0, 0.04, 0.08])))
+        assert np.array_equal(m.carved(*args).points, _carved_everywhere(m, *args))

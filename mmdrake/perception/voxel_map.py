@@ -75,6 +75,13 @@ class VoxelMap:
         if not len(self.keys):
             return self
         v = self.points - np.asarray(apex)
+        # Only the points within the cone's range (a bound a little wide, so that
+        # the exact test below decides) are tested: the map's far points cost none.
+        near = np.flatnonzero(np.einsum("ij,ij->i", v, v)
+                              < (free_range - margin + 1e-6) ** 2)
+        if not near.size:
+            return self
+        v = v[near]
         rho = np.hypot(v[:, 0], v[:, 1])
         az = (np.arctan2(v[:, 1], v[:, 0]) - bearing + math.pi) % (2 * math.pi) - math.pi
         el = np.arctan2(v[:, 2], rho)
@@ -84,7 +91,8 @@ class VoxelMap:
                   & (np.hypot(rho, v[:, 2]) >= from_range))
         if not inside.any():
             return self
-        keep = ~inside
+        keep = np.ones(len(self.keys), dtype=bool)
+        keep[near[inside]] = False
         return VoxelMap(self.keys[keep], self.points[keep], self.seen)
 
     def without(self, drop: np.ndarray) -> VoxelMap:
