@@ -67,8 +67,9 @@ def test_a_sensed_run_is_the_same_with_and_without_the_warm_up(monkeypatch):
 
 def test_the_circulations_read_finishes_the_plan_in_progress():
     """The circulation takes its sense once, when obstacles come into range: its
-    read of the route finishes the plan begun on the latest map (seed 604's sense
-    from the route planned before the start took the forearm 9 cm into a sphere)."""
+    read of the route sees a plan on the latest map, the one in progress finished
+    or one made (seed 604's sense from the route planned before the start took the
+    forearm 9 cm into a sphere)."""
     from mmdrake.perception.map_navigator import REPLAN_UPDATES, MapNavigator
     from mmdrake.perception.voxel_map import VoxelMap
     from mmdrake.tools import scenes
@@ -85,6 +86,10 @@ def test_the_circulations_read_finishes_the_plan_in_progress():
     assert nav.plans == 1
     nav.finish()
     assert nav.plans == 2 and nav.cost_at(1.0, 2.5) > 4.0
+    # A stale map and no plan begun: one made at once.
+    state.update(map=state["map"].added(wall + [0.0, 0.0, 0.1]), updates=2 * REPLAN_UPDATES)
+    nav.finish()
+    assert nav.plans == 3
     run = session.run_scenario(scenes.make_scene(604, 3, "spheres",
                                                  {"perception": {"source": "sensors"}}))
     assert run.status == "reached" and run.report["min_clearance"] > 0.05

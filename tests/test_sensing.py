@@ -271,7 +271,8 @@ def test_the_recording_draws_the_sensed_map_under_its_own_path():
 
 
 def test_the_maps_echoes_and_images_are_taken_in_at_different_steps(monkeypatch):
-    """The map's update is split over two control steps half a map period apart:
+    """The map's update is split over two control steps half a map period apart,
+    neither a pilot check's:
     the rings' echoes at one, the cameras' images at the other (no step does
     both; each comes every map period)."""
     from mmdrake.perception import obstacle_map
@@ -296,5 +297,9 @@ def test_the_maps_echoes_and_images_are_taken_in_at_different_steps(monkeypatch)
     cameras = sorted(set(times["camera"]))
     assert len(times["sonar"]) >= 8 and len(cameras) >= 8
     assert not set(times["sonar"]) & set(cameras)
+    # Neither at the pilot's checks (whole map periods); the images half a period
+    # after the echoes.
+    for t in times["sonar"] + cameras:
+        assert 0.005 < t % period < period - 0.005
     for t in cameras:
-        assert math.isclose(t % period, period / 2, abs_tol=1e-6)
+        assert any(math.isclose(t - e, period / 2, abs_tol=1e-6) for e in times["sonar"])

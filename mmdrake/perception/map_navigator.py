@@ -58,8 +58,7 @@ class MapNavigator:
     """A Navigator on the latest map (`latest()`: the map and its update count),
     planned again as it grows; the pilot reads it as its Navigator. Reads never
     start a plan: a plan is made by `advance` (the first) and `refresh` (the next
-    ones), a budget at a time, and used once done; `finish` completes one in
-    progress at once."""
+    ones), a budget at a time, and used once done; `finish` makes one at once."""
 
     def __init__(self, latest: Callable[[], tuple[VoxelMap, int]], room_size: float,
                  goal, waist_limit: float):
@@ -97,10 +96,10 @@ class MapNavigator:
             self.plans += 1
 
     def finish(self):
-        """The plan being made, finished and used now (for a read that must see
-        the latest map: the circulation's sense, chosen once)."""
-        if self._next is not None:
-            self.refresh()
+        """The plan on the latest map (by the rule of `refresh`) made and used now:
+        the one being made finished, or one begun on a stale map and finished (for
+        a read that must see the latest map: the circulation's sense, chosen once)."""
+        self.refresh()
 
     def _current(self) -> Navigator:
         if self._navigator is None:  # read before any budget: the first plan at once

@@ -206,11 +206,15 @@ class ObstacleMap(LeafSystem):
         self.history: list[tuple[float, VoxelMap]] = [(0.0, first)]
         self._map = self.DeclareAbstractState(AbstractValue.Make(first))
         # The rings' echoes and the cameras' images taken in half a map period
-        # apart: the work of a map update split over two control steps.
-        self.DeclarePeriodicUnrestrictedUpdateEvent(self._every * period, 0.0,
-                                                     self._update)
+        # apart, and neither at the pilot's checks (at whole map periods, where the
+        # navigator's plans are made): a map update's work over two control steps
+        # that do no other heavy work.
+        sonar_step = self._every // 4
         self.DeclarePeriodicUnrestrictedUpdateEvent(
-            self._every * period, (self._every // 2) * period, self._update_cameras)
+            self._every * period, sonar_step * period, self._update)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(
+            self._every * period, ((sonar_step + self._every // 2) % self._every) * period,
+            self._update_cameras)
         self.DeclareStateOutputPort("map", self._map)
         self.DeclareAbstractOutputPort(
             "proximity", lambda: AbstractValue.Make(Proximity()), self._calc_proximity,
