@@ -8,7 +8,8 @@ from it). The route is planned again once the map has changed and
 REPLAN_UPDATES of its updates have passed since the last plan began, so it
 follows what the sensors have found. A plan's work is spread over the pilot's
 checks (`refresh`, the navigator's budget of cells at each), the last plan in use
-meanwhile, so no control step waits for a whole plan; the base map measures
+meanwhile, so no control step waits for a whole plan (but the circulation's read,
+rare, which must see the latest map: `finish`); the base map measures
 each point's clearance only as far as the routes read it (MEASURED), so its cost
 follows the points, not the room.
 """
