@@ -78,17 +78,17 @@ def test_the_circulations_read_finishes_the_plan_in_progress():
     nav = MapNavigator(lambda: (state["map"], state["updates"]), 5.0, [4.0, 2.5, 0.6],
                        math.pi)
     nav.advance()
-    nav.finish()
+    nav.refresh()
     assert nav.plans == 1  # nothing in progress: nothing done
     wall = np.array([[2.5, y, 0.3] for y in np.arange(0.0, 4.0, 0.04)])
     state.update(map=state["map"].added(wall), updates=REPLAN_UPDATES)
     nav.refresh(100)
     assert nav.plans == 1
-    nav.finish()
+    nav.refresh()
     assert nav.plans == 2 and nav.cost_at(1.0, 2.5) > 4.0
     # A stale map and no plan begun: one made at once.
     state.update(map=state["map"].added(wall + [0.0, 0.0, 0.1]), updates=2 * REPLAN_UPDATES)
-    nav.finish()
+    nav.refresh()
     assert nav.plans == 3
     run = session.run_scenario(scenes.make_scene(604, 3, "spheres",
                                                  {"perception": {"source": "sensors"}}))

@@ -9,9 +9,9 @@ REPLAN_UPDATES of its updates have passed since the last plan began, so it
 follows what the sensors have found. A plan's work is spread over the pilot's
 checks (`refresh`, the navigator's budget of cells at each), the last plan in use
 meanwhile, so no control step waits for a whole plan (but the circulation's read,
-rare, which must see the latest map: `finish`); the base map measures
-each point's clearance only as far as the routes read it (MEASURED), so its cost
-follows the points, not the room.
+rare, which must see the latest map: `refresh()` without a budget); the base map
+measures each point's clearance only as far as the routes read it (MEASURED), so
+its cost follows the points, not the room.
 """
 
 from __future__ import annotations
@@ -59,7 +59,8 @@ class MapNavigator:
     """A Navigator on the latest map (`latest()`: the map and its update count),
     planned again as it grows; the pilot reads it as its Navigator. Reads never
     start a plan: a plan is made by `advance` (the first) and `refresh` (the next
-    ones), a budget at a time, and used once done; `finish` makes one at once."""
+    ones), a budget at a time, and used once done (all at once without a budget:
+    the one being made finished, or one begun on a stale map)."""
 
     def __init__(self, latest: Callable[[], tuple[VoxelMap, int]], room_size: float,
                  goal, waist_limit: float):
@@ -95,12 +96,6 @@ class MapNavigator:
         if self._next.advance(budget):
             self._navigator, self._next = self._next, None
             self.plans += 1
-
-    def finish(self):
-        """The plan on the latest map (by the rule of `refresh`) made and used now:
-        the one being made finished, or one begun on a stale map and finished (for
-        a read that must see the latest map: the circulation's sense, chosen once)."""
-        self.refresh()
 
     def _current(self) -> Navigator:
         if self._navigator is None:  # read before any budget: the first plan at once

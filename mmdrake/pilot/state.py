@@ -245,11 +245,17 @@ class Plans:
                 and self._search_done > check:
             self._search_stopped = check
 
-    def navigator(self, check: float = math.inf) -> Navigator | None:
-        """The navigator if its cost-to-go is done by check `check`, else None."""
+    def navigator(self, check: float = math.inf, latest: bool = False) -> Navigator | None:
+        """The navigator if its cost-to-go is done by check `check`, else None.
+        `latest`: one that plans again as its map grows first makes its plan on the
+        latest map at once (`refresh` without a budget), for a read that must see it."""
         if self._navigator is None and self._make_navigator is not None:
             self._make()
             if self._navigator_ready > -1:
                 self._navigator.advance()
                 self._navigator_ready = -1
-        return self._navigator if self._navigator_ready <= check else None
+        if self._navigator_ready > check:
+            return None
+        if latest and self._refresh is not None:
+            self._refresh()
+        return self._navigator

@@ -282,10 +282,10 @@ class Pilot(LeafSystem):
                               gain])
 
     def _calc_route_heading(self, context, output):
-        # The navigator as the last check saw it (none at a check's own time).
-        nav = self._plans.navigator(context.get_time() / self._rules.check_period - 1e-6)
-        if nav is not None and hasattr(nav, "finish"):  # a plan on the map in progress
-            nav.finish()
+        # The navigator as the last check saw it (none at a check's own time), its
+        # plan on the latest map: the circulation reads this once, for its sense.
+        nav = self._plans.navigator(context.get_time() / self._rules.check_period - 1e-6,
+                                    latest=True)
         bx, by = self._position_port.Eval(context)[self._i_xy]
         waypoint = None if nav is None else nav.waypoint(bx, by, ROUTE_LOOKAHEAD)
         output.SetFromVector([0.0, 0.0, 0.0] if waypoint is None
