@@ -95,7 +95,7 @@ def test_the_circulations_read_finishes_the_plan_in_progress():
     assert run.status == "reached" and run.report["min_clearance"] > 0.05
 
 
-def _carved_everywhere(m, apex, bearing, half, free, start, elevation, margin):
+def _inside_everywhere(m, apex, bearing, half, free, start, elevation, margin):
     """The cone's test on every point of the map (the definition)."""
     v = m.points - np.asarray(apex)
     rho = np.hypot(v[:, 0], v[:, 1])
@@ -103,9 +103,12 @@ def _carved_everywhere(m, apex, bearing, half, free, start, elevation, margin):
     el = np.arctan2(v[:, 2], rho)
     el_half = half if elevation is None else elevation
     r = np.hypot(rho, v[:, 2])
-    inside = ((np.abs(az) <= half) & (np.abs(el) <= el_half) & (r < free - margin)
-              & (r >= start))
-    return m.points[~inside]
+    return ((np.abs(az) <= half) & (np.abs(el) <= el_half) & (r < free - margin)
+            & (r >= start))
+
+
+def _carved_everywhere(m, *cone):
+    return m.points[~_inside_everywhere(m, *cone)]
 
 
 def test_a_sonar_cone_carves_what_testing_every_point_carves():
@@ -118,3 +121,36 @@ def test_a_sonar_cone_carves_what_testing_every_point_carves():
                 rng.uniform(0.0, 4.0), float(rng.choice([0.0, 0.5])),
                 [None, 0.3][int(rng.integers(2))], float(rng.choice([0.0, 0.04, 0.08])))
         assert np.array_equal(m.carved(*args).points, _carved_everywhere(m, *args))
+
+
+def _random_cone(rng):
+    from mmdrake.perception.voxel_map import Cone
+    half = float(rng.choice([rng.uniform(0.05, 0.5), rng.uniform(1.3, 1.7)]))
+    return Cone(rng.uniform(-1.0, 1.0, 3), rng.uniform(-4.0, 4.0), half,
+                rng.uniform(0.0, 4.0), float(rng.choice([0.0, 0.5])),
+                [None, 0.3][int(rng.integers(2))], float(rng.choice([0.0, 0.04, 0.08])))
+
+
+def test_a_rings_edits_at_once_make_the_map_of_the_edits_one_at_a_time():
+    """`VoxelMap.edited` (a map update's cones and echoes in one pass) against the
+    definition: each cone tested on every point of the map as it is then, each
+    echo's points put in after the cones before it."""
+    from mmdrake.perception.voxel_map import Cone, VoxelMap
+    rng = np.random.default_rng(12)
+    for _ in range(300):
+        m = VoxelMap().added(rng.uniform(-3.0, 3.0, (int(rng.integers(0, 300)), 3)))
+        edits = [_random_cone(rng) if rng.random() < 0.6 else
+                 (rng.uniform(-2.0, 2.0, (int(rng.integers(0, 40)), 3)),
+                  (int(rng.integers(5)),)) for _ in range(int(rng.integers(1, 12)))]
+        one_at_a_time = m
+        for e in edits:
+            if isinstance(e, Cone):
+                keep = ~_inside_everywhere(one_at_a_time, *e)
+                one_at_a_time = VoxelMap(one_at_a_time.keys[keep],
+                                         one_at_a_time.points[keep], one_at_a_time.seen)
+            else:
+                one_at_a_time = one_at_a_time.added(*e)
+        at_once = m.edited(edits)
+        assert np.array_equal(at_once.points, one_at_a_time.points)
+        assert at_once.seen == one_at_a_time.seen
+    assert m.edited([]) is m

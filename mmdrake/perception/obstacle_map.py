@@ -43,7 +43,7 @@ from mmdrake.core.optional_input import OptionalInput
 from mmdrake.core.robot import RobotModel
 from mmdrake.perception import heading_camera, sonar
 from mmdrake.perception.point_distance import shape_params, signed_distances
-from mmdrake.perception.voxel_map import CAMERA_VOXEL, VOXEL, VoxelMap, cap
+from mmdrake.perception.voxel_map import CAMERA_VOXEL, VOXEL, Cone, VoxelMap, cap
 from mmdrake.perception.wrist_camera import CAMERA_PERIOD, DepthProjection
 
 # s: the map takes in the sensors' news this often (the camera's period: with the
@@ -250,6 +250,7 @@ class ObstacleMap(LeafSystem):
     def _add_sonar(self, m: VoxelMap, readings, fired) -> VoxelMap:
         n = sonar.RINGS * sonar.SENSORS
         half = sonar.BEAM_WIDTH / 2
+        edits = []
         for i in fired:
             r = readings[i]
             bearing = self._bearings[i]
@@ -257,21 +258,21 @@ class ObstacleMap(LeafSystem):
                                 self._heights[i])
             bumper = i >= sonar.SENSORS
             if not math.isfinite(r):
-                m = m.carved(apex, bearing, half, MISS_CLEAR[1], MISS_CLEAR[0],
-                             CLEAR_ELEVATION)
+                edits.append(Cone(apex, bearing, half, MISS_CLEAR[1], MISS_CLEAR[0],
+                                  CLEAR_ELEVATION))
                 continue
-            m = m.carved(apex, bearing, half, r, elevation=CLEAR_ELEVATION,
-                         margin=BUMPER_MARGIN if bumper else VOXEL)
+            edits.append(Cone(apex, bearing, half, r, elevation=CLEAR_ELEVATION,
+                              margin=BUMPER_MARGIN if bumper else VOXEL))
             if r > MAP_RANGE:
                 continue
             seen = () if readings[n + i] < 0 else (int(readings[n + i]),)
             if bumper:  # the axis's row, toward a neighbour that read nearer
-                m = m.added(cap(apex, bearing + _shift(readings, i, r), SECTOR / 2,
-                                0.0, r, SONAR_Z_RANGE), seen)
+                edits.append((cap(apex, bearing + _shift(readings, i, r), SECTOR / 2,
+                                  0.0, r, SONAR_Z_RANGE), seen))
                 continue
             points = cap(apex, bearing, SECTOR / 2, half, r, SONAR_Z_RANGE)
-            m = m.added(np.concatenate([points, _column(points, apex, r)]), seen)
-        return m
+            edits.append((np.concatenate([points, _column(points, apex, r)]), seen))
+        return m.edited(edits)
 
     def _add_camera(self, context, m: VoxelMap, depth_in, pose_in,
                     projection) -> VoxelMap:

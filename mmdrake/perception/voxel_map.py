@@ -19,6 +19,7 @@ some sensor has returned (the run's report, never the controller).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -30,6 +31,73 @@ _OFFSET = 1 << 20  # cells: the keys' offset (the map spans +-52 km)
 def _keys(cells: np.ndarray) -> np.ndarray:
     c = cells.astype(np.int64) + _OFFSET
     return (c[:, 0] << 42) | (c[:, 1] << 21) | c[:, 2]
+
+
+class Cone(NamedTuple):
+    """A sonar's cone that `VoxelMap.carved` empties: from `apex` about the
+    horizontal `bearing`, within `half_angle` in azimuth and `elevation` (None:
+    the same) in elevation, from `from_range` to `free_range` less `margin` (m)."""
+
+    apex: tuple
+    bearing: float
+    half_angle: float
+    free_range: float
+    from_range: float = 0.0
+    elevation: float | None = None
+    margin: float = VOXEL
+
+
+def _candidates(points: np.ndarray, cones: list) -> tuple[np.ndarray, np.ndarray]:
+    """(point, cone) index pairs that may lie inside: within the cone's range and
+    angles, by bounds a little wide (products, no angles), so the exact test of
+    `_members` decides."""
+    apex = np.array([np.asarray(c.apex, dtype=float) for c in cones])
+    bearing = np.array([c.bearing for c in cones])
+    half = np.array([c.half_angle for c in cones])
+    el_half = np.array([c.half_angle if c.elevation is None else c.elevation
+                        for c in cones])
+    limit = np.array([c.free_range - c.margin for c in cones]) + 1e-6
+    # Beyond 80 deg a tangent bounds nothing: such a cone's angles are not bounded.
+    wide_az, wide_el = half >= 1.4, el_half >= 1.4
+    tan_az = np.tan(np.where(wide_az, 0.0, half)) * 1.001
+    tan_el = np.tan(np.where(wide_el, 0.0, el_half)) * 1.001
+    vx = points[:, :1] - apex[:, 0]
+    vy = points[:, 1:2] - apex[:, 1]
+    vz = points[:, 2:] - apex[:, 2]
+    h2 = vx * vx + vy * vy
+    ahead = vx * np.cos(bearing) + vy * np.sin(bearing)
+    side = vy * np.cos(bearing) - vx * np.sin(bearing)
+    near = ((h2 + vz * vz < limit * limit)
+            & (((ahead > -1e-9) & (np.abs(side) <= ahead * tan_az + 1e-9)) | wide_az)
+            & ((vz * vz <= h2 * tan_el * tan_el + 1e-12) | wide_el))
+    return np.nonzero(near)
+
+
+def _members(points: np.ndarray, cones: list) -> list[np.ndarray]:
+    """For each cone, the indices of `points` inside it (ascending): the exact
+    test on the candidate pairs, all cones' at once."""
+    if not cones or not len(points):
+        return [np.zeros(0, dtype=np.intp) for _ in cones]
+    pi, ci = _candidates(points, cones)
+    apexes = np.array([np.asarray(c.apex, dtype=float) for c in cones])
+    v = points[pi] - apexes[ci]
+    rho = np.hypot(v[:, 0], v[:, 1])
+    bearing = np.array([c.bearing for c in cones])[ci]
+    az = (np.arctan2(v[:, 1], v[:, 0]) - bearing + math.pi) % (2 * math.pi) - math.pi
+    el = np.arctan2(v[:, 2], rho)
+    half = np.array([c.half_angle for c in cones])
+    el_half = np.array([c.half_angle if c.elevation is None else c.elevation
+                        for c in cones])
+    limit = np.array([c.free_range - c.margin for c in cones])
+    start = np.array([c.from_range for c in cones])
+    r = np.hypot(rho, v[:, 2])
+    inside = ((np.abs(az) <= half[ci]) & (np.abs(el) <= el_half[ci])
+              & (r < limit[ci]) & (r >= start[ci]))
+    pi, ci = pi[inside], ci[inside]
+    order = np.argsort(ci, kind="stable")
+    bounds = np.searchsorted(ci[order], np.arange(len(cones) + 1))
+    pi = pi[order]
+    return [pi[bounds[j]:bounds[j + 1]] for j in range(len(cones))]
 
 
 class VoxelMap:
@@ -72,28 +140,57 @@ class VoxelMap:
         """The map without its points inside the cone from `apex` about the
         horizontal `bearing` (half angle `half_angle` in azimuth, `elevation`, or
         the same, in elevation), from `from_range` to `free_range` less `margin`."""
-        if not len(self.keys):
-            return self
-        v = self.points - np.asarray(apex)
-        # Only the points within the cone's range (a bound a little wide, so that
-        # the exact test below decides) are tested: the map's far points cost none.
-        near = np.flatnonzero(np.einsum("ij,ij->i", v, v)
-                              < (free_range - margin + 1e-6) ** 2)
-        if not near.size:
-            return self
-        v = v[near]
-        rho = np.hypot(v[:, 0], v[:, 1])
-        az = (np.arctan2(v[:, 1], v[:, 0]) - bearing + math.pi) % (2 * math.pi) - math.pi
-        el = np.arctan2(v[:, 2], rho)
-        el_half = half_angle if elevation is None else elevation
-        inside = ((np.abs(az) <= half_angle) & (np.abs(el) <= el_half)
-                  & (np.hypot(rho, v[:, 2]) < free_range - margin)
-                  & (np.hypot(rho, v[:, 2]) >= from_range))
-        if not inside.any():
-            return self
-        keep = np.ones(len(self.keys), dtype=bool)
-        keep[near[inside]] = False
-        return VoxelMap(self.keys[keep], self.points[keep], self.seen)
+        return self.edited([Cone(apex, bearing, half_angle, free_range, from_range,
+                                 elevation, margin)])
+
+    def edited(self, edits) -> VoxelMap:
+        """The map after `edits` in their order: each a Cone, whose points it takes
+        out (`carved`), or (points, seen), which it puts in (`added`, VOXEL cells).
+
+        The same map as the edits made one at a time, for less: every point is
+        tested against every cone in one pass (whether a point lies in a cone does
+        not depend on the map), and only the order of removals and insertions is
+        kept one edit at a time (a cone takes out what earlier edits put in, an
+        insertion fills the cells earlier cones emptied)."""
+        cones, batches, seen, ops = [], [self.points], self.seen, []
+        keys = [self.keys]
+        start = len(self.keys)
+        for e in edits:
+            if isinstance(e, Cone):
+                ops.append((True, len(cones)))
+                cones.append(e)
+                continue
+            points = np.asarray(e[0], dtype=float).reshape(-1, 3)
+            seen = seen | frozenset(e[1])
+            if len(points):
+                k, first = np.unique(_keys(np.floor(points / VOXEL)), return_index=True)
+                ops.append((False, (start, start + len(k))))
+                keys.append(k)
+                batches.append(points[first])
+                start += len(k)
+        all_keys, points = np.concatenate(keys), np.concatenate(batches)
+        members = _members(points, cones)
+        alive = np.zeros(len(all_keys), dtype=bool)
+        alive[:len(self.keys)] = True
+        occupied = set(self.keys.tolist())
+        key_list = all_keys.tolist()
+        changed = False
+        for is_cone, arg in ops:
+            if is_cone:
+                gone = members[arg][alive[members[arg]]]
+                if gone.size:
+                    alive[gone] = False
+                    occupied.difference_update(all_keys[gone].tolist())
+                    changed = True
+                continue
+            for i in range(*arg):
+                if key_list[i] not in occupied:
+                    occupied.add(key_list[i])
+                    alive[i] = True
+                    changed = True
+        if not changed:
+            return self if seen == self.seen else VoxelMap(self.keys, self.points, seen)
+        return VoxelMap(all_keys[alive], points[alive], seen)
 
     def without(self, drop: np.ndarray) -> VoxelMap:
         """The map without the points where `drop` (N booleans) holds."""
