@@ -11,6 +11,7 @@ an image into world points.
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 from pydrake.geometry import (
@@ -32,6 +33,11 @@ FIELD_OF_VIEW = math.radians(60.0)  # rad: vertical
 DEPTH_NEAR, DEPTH_FAR = 0.05, 3.0  # m: the depths it measures
 CAMERA_PERIOD = 0.1  # s: one image every this long (10 Hz)
 RENDERER = "mmdrake_vtk"
+# Mesa's software rasterizer (llvmpipe, what EGL renders with on a machine without
+# a GPU) hands each image to worker threads; for images this small the hand-off
+# costs more than it saves and gives the control step late renders. None: render
+# in the calling thread. A value the user set is kept.
+RASTERIZER_THREADS = "0"
 # On the gripper's side, looking along its axis (the camera's +z is the gripper's).
 X_GRIPPER_CAMERA = RigidTransform([0.0, 0.06, 0.05])
 
@@ -59,6 +65,7 @@ def add_depth_camera(builder, scene_graph, plant, robot: RobotModel, keep: set,
         if gid not in keep:
             scene_graph.RemoveRole(plant.get_source_id(), gid, Role.kPerception)
     if not scene_graph.HasRenderer(RENDERER):
+        os.environ.setdefault("LP_NUM_THREADS", RASTERIZER_THREADS)
         scene_graph.AddRenderer(RENDERER, MakeRenderEngineVtk(RenderEngineVtkParams()))
     clipping = ClippingRange(DEPTH_NEAR / 2, DEPTH_FAR * 2)
     core = RenderCameraCore(RENDERER, info, clipping, RigidTransform())
