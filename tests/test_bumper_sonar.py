@@ -113,3 +113,54 @@ def test_an_echo_a_neighbour_read_nearer_is_put_at_the_cones_edge_toward_it():
     # Sensors of the other ring are not neighbours.
     assert obstacle_map._shift(_readings({i: 0.6, 3: 0.3, 4: 0.3}), i, 0.6) == 0.0
 
+
+
+def test_the_rings_readings_cast_at_once_are_each_firings_alone():
+    """The ring records where the base and each moving obstacle are at each firing
+    and casts the last firings' rays at once when read: the readings of firing
+    each sensor alone at its time, from where the base was then."""
+    from pydrake.systems.analysis import Simulator
+
+    from mmdrake.perception.raycast import primitive
+    from mmdrake.sim.obstacle_motion import drake_shape
+    data = dict(name="sensed_ring", duration=3.0, seed=4,
+                start=dict(base_x=1.0, base_y=1.0), goal=[3.6, 1.2, 0.6],
+                room=dict(size=[5.0, 3.0]), perception=dict(source="sensors"),
+                obstacles=[dict(name="crate", position=[2.2, 1.9, 0.4],
+                                shape={"__tag__": "Box", "size": [0.4, 0.6, 0.8]}),
+                           dict(name="walker", position=[2.0, 0.2, 0.5],
+                                velocity=[0.0, 0.3, 0.0],
+                                shape={"__tag__": "Cylinder", "radius": 0.2,
+                                       "length": 1.0})])
+    built = build_diagram(scenario_from_data(data, source="test"))
+    built.monitor.reset()
+    simulator = Simulator(built.diagram)
+    simulator.AdvanceTo(0.7)
+    ring = built.systems["sonar_ring"]
+    got = ring.GetOutputPort("readings").Eval(ring.GetMyContextFromRoot(
+        simulator.get_context()))
+    log = built.monitor.trajectory()
+    q_index = built.robot.q_index
+    prims = [primitive(drake_shape(ob.shape)) for ob in built.scenario.obstacles]
+    n = sonar.RINGS * sonar.SENSORS
+    period = built.scenario.control_period
+    logged = {int(round(t / period)): q for t, q in zip(log["t"], log["q"], strict=True)}
+    done = int(round(0.7 / period))  # firings 0 .. done - 1 (the updates at 0.7 not yet)
+    fired = set()
+    for k in range(done - sonar.SonarRing.SLOTS, done):
+        t = k * period
+        xy = (logged[k][q_index["base_x"]], logged[k][q_index["base_y"]])
+        shapes = [(prim, np.eye(3), np.add(ob.position, np.multiply(ob.velocity or 0.0, t)))
+                  for prim, ob in zip(prims, built.scenario.obstacles, strict=True)]
+        noise = np.random.default_rng((built.scenario.seed, k)).standard_normal(
+            len(sonar.firing(k)))
+        alone = [sonar.readings(shapes, xy, [sonar.sensor_bearings()[i]], [noise[j]],
+                                heights=[sonar.sensor_heights()[i]])[0]
+                 for j, i in enumerate(sonar.firing(k))]
+        for i, (r, which) in zip(sonar.firing(k), alone, strict=True):
+            fired.add(i)
+            assert got[i] == pytest.approx(r, abs=1e-9) or (r == got[i] == math.inf)
+            assert got[n + i] == which
+            assert (got[2 * n + i], got[3 * n + i]) == xy
+    assert len(fired) == n
+    assert np.isfinite(got[:n]).any()

@@ -91,15 +91,22 @@ def cast_one(prim: Primitive, R_WG: np.ndarray, p_WG: np.ndarray,
              origins: np.ndarray, directions: np.ndarray):
     """Distances (inf: no hit) and unit normals (world) of rays (N x 3, unit
     directions) against one primitive posed at (R_WG, p_WG)."""
-    o = (origins - p_WG) @ R_WG
-    d = directions @ R_WG
+    o = _rotated(origins - p_WG, R_WG)
+    d = _rotated(directions, R_WG)
     if prim.kind == "sphere":
         t, n = _sphere(o, d, prim.size[0])
     elif prim.kind == "box":
         t, n = _box(o, d, prim.size)
     else:
         t, n = _cylinder(o, d, *prim.size)
-    return t, n @ R_WG.T
+    return t, _rotated(n, R_WG.T)
+
+
+def _rotated(v: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """v @ R, row by row in the same operations whatever the rows' count (a
+    matrix product's blocking makes a row's last bits depend on its neighbours),
+    so a ray meets a shape the same cast alone or with others."""
+    return v[:, :1] * R[0] + v[:, 1:2] * R[1] + v[:, 2:] * R[2]
 
 
 def cast(shapes, origins: np.ndarray, directions: np.ndarray):

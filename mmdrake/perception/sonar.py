@@ -85,15 +85,17 @@ def origin(base_xy, bearing: float, height: float = SONAR_HEIGHT) -> np.ndarray:
 
 
 def readings(shapes, base_xy, bearing_list, rng_normals, cones=None,
-             heights=None) -> list:
+             heights=None, bases=None) -> list:
     """(range or inf, index of the shape echoing or -1) of each sensor at
-    `bearing_list` and `heights` (default SONAR_HEIGHT), their rays cast
-    together (`cones`: their `_cone`s, when computed before)."""
+    `bearing_list` and `heights` (default SONAR_HEIGHT) on the base at `base_xy`
+    (or each on the base at its own of `bases`), their rays cast together
+    (`cones`: their `_cone`s, when computed before)."""
     cones = [_cone(b) for b in bearing_list] if cones is None else cones
     heights = [SONAR_HEIGHT] * len(cones) if heights is None else heights
-    origins = np.concatenate([np.broadcast_to(origin(base_xy, b, h), c.shape)
-                              for b, h, c in zip(bearing_list, heights, cones,
-                                                 strict=True)])
+    bases = [base_xy] * len(cones) if bases is None else bases
+    origins = np.concatenate([np.broadcast_to(origin(xy, b, h), c.shape)
+                              for xy, b, h, c in zip(bases, bearing_list, heights,
+                                                     cones, strict=True)])
     t_all, cosine_all, which_all = cast(shapes, origins, np.concatenate(cones))
     out, start = [], 0
     for c, noise in zip(cones, rng_normals, strict=True):
@@ -132,26 +134,37 @@ class SonarRing(LeafSystem):
     `readings` (4 x RINGS * SENSORS): each sensor's last range (m; inf: no echo), the
     index of the obstacle that echoed each (-1: none; for the run's report,
     never the controller), and the base's x and y when each last fired. Firing k
-    happens at time k * period, the sensors of `firing(k)`.
+    happens at time k * period, the sensors of `firing(k)`. Each step records
+    where the base (and each moving obstacle) is at its firing; the rays of the
+    last SLOTS firings, every sensor's last, are cast when `readings` is read (the
+    obstacle map reads it once a map period), all at once: the same readings
+    as firing one by one, for less.
     """
 
-    def __init__(self, robot: RobotModel, obstacles, *, period: float, seed: int):
-        """`obstacles`: (GeometryId, Drake shape) of each obstacle, in order."""
+    SLOTS = SENSORS // FIRED_TOGETHER  # (count): firings in which every sensor fires once
+
+    def __init__(self, robot: RobotModel, obstacles, *, period: float, seed: int,
+                 moving=()):
+        """`obstacles`: (GeometryId, Drake shape) of each obstacle, in order;
+        `moving`: the GeometryIds of those that move (they translate)."""
         super().__init__()
         self._i_xy = (robot.q_index["base_x"], robot.q_index["base_y"])
         self._ids = [gid for gid, _ in obstacles]
         self._prims = [primitive(shape) for _, shape in obstacles]
+        self._moving = [i for i, gid in enumerate(self._ids) if gid in set(moving)]
         self._period, self._seed = float(period), int(seed)
         self._bearings, self._heights = sensor_bearings(), sensor_heights()
         self._cones = [_cone(b) for b in bearings()] * RINGS
         self._position = self.DeclareVectorInputPort("position", robot.nq)
         self._query = self.DeclareAbstractInputPort("query",
                                                     AbstractValue.Make(QueryObject()))
-        n = RINGS * SENSORS
-        initial = np.concatenate([np.full(n, np.inf), np.full(n, -1.0), np.zeros(2 * n)])
-        self._state = self.DeclareDiscreteState(initial)
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._fire)
-        self.DeclareStateOutputPort("readings", self._state)
+        # [firings done, per slot: the base's x and y, each moving obstacle's p]
+        self._state = self.DeclareDiscreteState(
+            np.zeros(1 + self.SLOTS * (2 + 3 * len(self._moving))))
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._record)
+        self.DeclareVectorOutputPort("readings", 4 * RINGS * SENSORS, self._calc,
+                                     {self.discrete_state_ticket(self._state),
+                                      self._query.ticket()})
 
     def scan(self, base_xy, poses) -> np.ndarray:
         """A full ring's readings (as the `readings` output) from `base_xy`, the
@@ -171,46 +184,80 @@ class SonarRing(LeafSystem):
             out[i], out[n + i] = r, (-1 if which < 0 else index[which])
         return out
 
-    def _shapes(self, context, base_xy, fired):
-        """The obstacles that could be in the fired cones: (Primitive, R, p, index)."""
-        query = self._query.Eval(context)
-        out = []
-        for i, (gid, prim) in enumerate(zip(self._ids, self._prims, strict=True)):
-            if prim is None:
-                continue
-            X = query.GetPoseInWorld(gid)
-            p = X.translation()
-            dx, dy = p[0] - base_xy[0], p[1] - base_xy[1]
-            reach = math.hypot(dx, dy) - prim.bound
-            if reach > MAX_RANGE:
-                continue
-            if reach > MOUNT_RADIUS:
-                spread = math.asin(min(1.0, prim.bound / math.hypot(dx, dy)))
-                bearing = math.atan2(dy, dx)
-                if all(abs((bearing - self._bearings[j] + math.pi) % (2 * math.pi)
-                           - math.pi) > spread + BEAM_WIDTH / 2 for j in fired):
-                    continue
-            out.append((prim, X.rotation().matrix(), p, i))
-        return out
-
-    def _fire(self, context, discrete_state):
+    def _record(self, context, discrete_state):
         k = int(round(context.get_time() / self._period))
         q = self._position.Eval(context)
-        base_xy = (q[self._i_xy[0]], q[self._i_xy[1]])
-        fired = firing(k)
-        state = discrete_state.get_mutable_vector(self._state).get_mutable_value()
-        posed = self._shapes(context, base_xy, fired)
-        shapes = [(prim, R, p) for prim, R, p, _ in posed]
-        noise = np.random.default_rng((self._seed, k)).standard_normal(len(fired))
-        found = [(math.inf, -1)] * len(fired) if not shapes else readings(
-            shapes, base_xy, [self._bearings[i] for i in fired], noise.tolist(),
-            [self._cones[i] for i in fired], [self._heights[i] for i in fired])
-        n = RINGS * SENSORS
-        for sensor, (r, which) in zip(fired, found, strict=True):
-            state[sensor] = r
-            state[n + sensor] = -1 if which < 0 else posed[which][3]
-            state[2 * n + sensor] = base_xy[0]
-            state[3 * n + sensor] = base_xy[1]
+        x = discrete_state.get_mutable_vector(self._state).get_mutable_value()
+        slot, slots = k % self.SLOTS, self.SLOTS
+        x[0] = k + 1
+        x[1 + slot], x[1 + slots + slot] = q[self._i_xy[0]], q[self._i_xy[1]]
+        if self._moving:
+            query = self._query.Eval(context)
+            start = 1 + 2 * slots + 3 * len(self._moving) * slot
+            for m, i in enumerate(self._moving):
+                x[start + 3 * m:start + 3 * m + 3] = query.GetPoseInWorld(
+                    self._ids[i]).translation()
+
+    def _calc(self, context, output):
+        x = context.get_discrete_state(self._state).get_value()
+        done, slots, n = int(x[0]), self.SLOTS, RINGS * SENSORS
+        out = np.concatenate([np.full(n, np.inf), np.full(n, -1.0), np.zeros(2 * n)])
+        firings = range(max(0, done - slots), done)
+        if firings:
+            query = self._query.Eval(context)
+            poses = [None if prim is None else query.GetPoseInWorld(gid)
+                     for gid, prim in zip(self._ids, self._prims, strict=True)]
+            poses = [None if X is None else (X.rotation().matrix(), X.translation())
+                     for X in poses]
+            groups = [list(firings)] if not self._moving else [[k] for k in firings]
+            for group in groups:
+                self._cast(x, group, poses, out)
+        output.SetFromVector(out)
+
+    def _cast(self, x, group, poses, out):
+        """The readings of the firings of `group` (one cast) into `out`."""
+        slots, n = self.SLOTS, RINGS * SENSORS
+        if self._moving:  # one firing: the moving obstacles where they were then
+            start = 1 + 2 * slots + 3 * len(self._moving) * (group[0] % slots)
+            poses = list(poses)
+            for m, i in enumerate(self._moving):
+                poses[i] = (poses[i][0], x[start + 3 * m:start + 3 * m + 3])
+        bases = {k: (x[1 + k % slots], x[1 + slots + k % slots]) for k in group}
+        posed = self._shapes(poses, [(bases[k], firing(k)) for k in group])
+        sensors = [(k, i) for k in group for i in firing(k)]
+        noise = [v for k in group for v in np.random.default_rng(
+            (self._seed, k)).standard_normal(len(firing(k))).tolist()]
+        found = [(math.inf, -1)] * len(sensors) if not posed else readings(
+            [(prim, R, p) for prim, R, p, _ in posed], None,
+            [self._bearings[i] for _, i in sensors], noise,
+            [self._cones[i] for _, i in sensors], [self._heights[i] for _, i in sensors],
+            bases=[bases[k] for k, _ in sensors])
+        for (k, sensor), (r, which) in zip(sensors, found, strict=True):
+            out[sensor] = r
+            out[n + sensor] = -1 if which < 0 else posed[which][3]
+            out[2 * n + sensor], out[3 * n + sensor] = bases[k]
+
+    def _shapes(self, poses, firings):
+        """The obstacles that could be in any of the firings' cones ((base_xy,
+        sensors) each): (Primitive, R, p, index)."""
+        out = []
+        for i, prim in enumerate(self._prims):
+            if prim is not None and any(self._in_reach(prim, poses[i][1], xy, fired)
+                                        for xy, fired in firings):
+                out.append((prim, poses[i][0], poses[i][1], i))
+        return out
+
+    def _in_reach(self, prim, p, base_xy, fired) -> bool:
+        dx, dy = p[0] - base_xy[0], p[1] - base_xy[1]
+        reach = math.hypot(dx, dy) - prim.bound
+        if reach > MAX_RANGE:
+            return False
+        if reach <= MOUNT_RADIUS:
+            return True
+        spread = math.asin(min(1.0, prim.bound / math.hypot(dx, dy)))
+        bearing = math.atan2(dy, dx)
+        return any(abs((bearing - self._bearings[j] + math.pi) % (2 * math.pi) - math.pi)
+                   <= spread + BEAM_WIDTH / 2 for j in fired)
 
 
 def fired_since(time: float, period: float, every: int) -> list[int]:

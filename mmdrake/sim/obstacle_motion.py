@@ -24,6 +24,7 @@ from pydrake.geometry import (
     GeometryInstance,
     IllustrationProperties,
     MakePhongIllustrationProperties,
+    PerceptionProperties,
     ProximityProperties,
     SceneGraph,
     Sphere,
@@ -118,6 +119,7 @@ class MovingObstacles(LeafSystem):
             illustration: IllustrationProperties = MakePhongIllustrationProperties(
                 np.asarray(ob.color, dtype=float))
             instance.set_illustration_properties(illustration)
+            instance.set_perception_properties(PerceptionProperties())  # cameras see it
             self.geometry_ids.append(
                 scene_graph.RegisterGeometry(self.source_id, frame, instance))
             self._frames.append(frame)

@@ -33,16 +33,17 @@ def add_sensing(w, profile: RepulsionProfile):
     s, world = w.s, w.world
     inspector = world.scene_graph.model_inspector()
     obstacle_ids = list(world.obstacle_names)
+    moving = set(world.moving.geometry_ids) if world.moving is not None else set()
     truth = w.add(AvoidStaticObstacles(
         w.robot, world.robot_geometries, world.obstacle_names, profile=profile),
         TRUTH, query=w.query, position=w.position)
     ring = w.add(SonarRing(
         w.robot, [(gid, inspector.GetShape(gid)) for gid in obstacle_ids],
-        period=s.control_period, seed=s.seed), "sonar_ring",
+        period=s.control_period, seed=s.seed, moving=moving), "sonar_ring",
         position=w.position, query=w.query)
-    keep = {inspector.GetGeometryIdByName(
+    keep = {gid if gid in moving else inspector.GetGeometryIdByName(
         inspector.GetFrameId(gid), Role.kPerception, f"{name}_visual")
-        for gid, name in world.obstacle_names.items()}
+        for gid, name in world.obstacle_names.items()}  # what the cameras see
     camera = add_wrist_camera(w.builder, world.scene_graph, world.plant, w.robot, keep)
     w.systems["wrist_camera"] = camera
     heading = add_heading_cameras(w.builder, world.scene_graph, world.plant, w.robot, keep)
