@@ -117,8 +117,9 @@ def test_an_echo_a_neighbour_read_nearer_is_put_at_the_cones_edge_toward_it():
 
 def test_the_rings_readings_cast_at_once_are_each_firings_alone():
     """The ring records where the base and each moving obstacle are at each firing
-    and casts the last firings' rays at once when read: the readings of firing
-    each sensor alone at its time, from where the base was then."""
+    and casts the last firings' rays at once when it reports (the step before the
+    map reads it): the readings of firing each sensor alone at its time, from
+    where the base was then."""
     from pydrake.systems.analysis import Simulator
 
     from mmdrake.perception.raycast import primitive
@@ -135,7 +136,7 @@ def test_the_rings_readings_cast_at_once_are_each_firings_alone():
     built = build_diagram(scenario_from_data(data, source="test"))
     built.monitor.reset()
     simulator = Simulator(built.diagram)
-    simulator.AdvanceTo(0.7)
+    simulator.AdvanceTo(0.625)  # the report of firing 61 (the map reads at 62) made
     ring = built.systems["sonar_ring"]
     got = ring.GetOutputPort("readings").Eval(ring.GetMyContextFromRoot(
         simulator.get_context()))
@@ -145,7 +146,9 @@ def test_the_rings_readings_cast_at_once_are_each_firings_alone():
     n = sonar.RINGS * sonar.SENSORS
     period = built.scenario.control_period
     logged = {int(round(t / period)): q for t, q in zip(log["t"], log["q"], strict=True)}
-    done = int(round(0.7 / period))  # firings 0 .. done - 1 (the updates at 0.7 not yet)
+    every, step = obstacle_map.sonar_schedule(period)
+    done = 60 + step  # the last report: with firing 60 + step - 1, of the 12 before
+    assert ring.GetMyContextFromRoot(simulator.get_context()).get_discrete_state(0)[0] == 63
     fired = set()
     for k in range(done - sonar.SonarRing.SLOTS, done):
         t = k * period

@@ -90,12 +90,12 @@ def _sonar_state(seed, t=0.3):
 def test_the_ring_timing_and_its_readings_are_deterministic():
     a, b, c = _sonar_state(0), _sonar_state(0), _sonar_state(1)
     assert np.array_equal(a, b)
-    n = sonar.SENSORS
+    n, total = sonar.SENSORS, sonar.RINGS * sonar.SENSORS  # the upper ring; both
     echoed = np.isfinite(a[:n])
     assert echoed.any() and not echoed.all()
     assert not np.array_equal(a[:n][echoed], c[:n][echoed])  # the noise follows the seed
     # The crate, up and to the right of the start, echoes to the sensors facing it.
-    assert {int(i) for i in a[n:2 * n][echoed]} == {0}
+    assert {int(i) for i in a[total:total + n][echoed]} == {0}
     bearings = sonar.bearings()[echoed]
     assert np.all((bearings > 0.1) & (bearings < math.pi / 2 + 0.3))
 

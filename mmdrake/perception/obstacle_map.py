@@ -102,6 +102,14 @@ def _shift(readings, i: int, r: float) -> float:
     return shift
 
 
+def sonar_schedule(period: float) -> tuple[int, int]:
+    """(every, step): the map takes in the rings' echoes every `every` control
+    periods, at the period's step `step` (two after the pilot's check at step 0,
+    which does the navigator's work; the ring reports the step before)."""
+    every = max(1, int(round(MAP_PERIOD / period)))
+    return every, every // 4
+
+
 class MapRegion:
     """Stands in for an obstacle's GeometryId in a Proximity pair from the map."""
 
@@ -180,7 +188,7 @@ class ObstacleMap(LeafSystem):
         the map's first content, or None (an empty map)."""
         super().__init__()
         self._influence, self._period = float(influence), float(period)
-        self._every = max(1, int(round(MAP_PERIOD / period)))
+        self._every, sonar_step = sonar_schedule(period)
         self._geometries = [(gid, info.name, *shape_params(inspector.GetShape(gid)))
                             for gid, info in robot_geometries.items()]
         self._bounds = np.array([_bound(inspector.GetShape(gid))
@@ -209,7 +217,6 @@ class ObstacleMap(LeafSystem):
         # apart, and neither at the pilot's checks (at whole map periods, where the
         # navigator's plans are made): a map update's work over two control steps
         # that do no other heavy work.
-        sonar_step = self._every // 4
         self.DeclarePeriodicUnrestrictedUpdateEvent(
             self._every * period, sonar_step * period, self._update)
         self.DeclarePeriodicUnrestrictedUpdateEvent(

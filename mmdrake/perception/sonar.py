@@ -135,16 +135,17 @@ class SonarRing(LeafSystem):
     index of the obstacle that echoed each (-1: none; for the run's report,
     never the controller), and the base's x and y when each last fired. Firing k
     happens at time k * period, the sensors of `firing(k)`. Each step records
-    where the base (and each moving obstacle) is at its firing; the rays of the
-    last SLOTS firings, every sensor's last, are cast when `readings` is read (the
-    obstacle map reads it once a map period), all at once: the same readings
-    as firing one by one, for less.
+    where the base (and each moving obstacle) is at its firing; the ring reports
+    every `report_every` firings (at firing k with k % report_every == report_step,
+    after it), as a sonar board reports its sweep: the rays of the last SLOTS
+    firings, every sensor's last, cast at once (the same readings as each firing
+    cast alone, for less), at a step of their own.
     """
 
     SLOTS = SENSORS // FIRED_TOGETHER  # (count): firings in which every sensor fires once
 
     def __init__(self, robot: RobotModel, obstacles, *, period: float, seed: int,
-                 moving=()):
+                 moving=(), report_every: int = 1, report_step: int = 0):
         """`obstacles`: (GeometryId, Drake shape) of each obstacle, in order;
         `moving`: the GeometryIds of those that move (they translate)."""
         super().__init__()
@@ -153,18 +154,21 @@ class SonarRing(LeafSystem):
         self._prims = [primitive(shape) for _, shape in obstacles]
         self._moving = [i for i, gid in enumerate(self._ids) if gid in set(moving)]
         self._period, self._seed = float(period), int(seed)
+        every = max(1, int(report_every))
+        self._report = (every, int(report_step) % every)
         self._bearings, self._heights = sensor_bearings(), sensor_heights()
         self._cones = [_cone(b) for b in bearings()] * RINGS
         self._position = self.DeclareVectorInputPort("position", robot.nq)
         self._query = self.DeclareAbstractInputPort("query",
                                                     AbstractValue.Make(QueryObject()))
         # [firings done, per slot: the base's x and y, each moving obstacle's p]
-        self._state = self.DeclareDiscreteState(
+        self._record_state = self.DeclareDiscreteState(
             np.zeros(1 + self.SLOTS * (2 + 3 * len(self._moving))))
+        n = RINGS * SENSORS
+        self._state = self.DeclareDiscreteState(
+            np.concatenate([np.full(n, np.inf), np.full(n, -1.0), np.zeros(2 * n)]))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._record)
-        self.DeclareVectorOutputPort("readings", 4 * RINGS * SENSORS, self._calc,
-                                     {self.discrete_state_ticket(self._state),
-                                      self._query.ticket()})
+        self.DeclareStateOutputPort("readings", self._state)
 
     def scan(self, base_xy, poses) -> np.ndarray:
         """A full ring's readings (as the `readings` output) from `base_xy`, the
@@ -187,32 +191,31 @@ class SonarRing(LeafSystem):
     def _record(self, context, discrete_state):
         k = int(round(context.get_time() / self._period))
         q = self._position.Eval(context)
-        x = discrete_state.get_mutable_vector(self._state).get_mutable_value()
+        x = discrete_state.get_mutable_vector(self._record_state).get_mutable_value()
         slot, slots = k % self.SLOTS, self.SLOTS
         x[0] = k + 1
         x[1 + slot], x[1 + slots + slot] = q[self._i_xy[0]], q[self._i_xy[1]]
+        query = self._query.Eval(context)
         if self._moving:
-            query = self._query.Eval(context)
             start = 1 + 2 * slots + 3 * len(self._moving) * slot
             for m, i in enumerate(self._moving):
                 x[start + 3 * m:start + 3 * m + 3] = query.GetPoseInWorld(
                     self._ids[i]).translation()
+        if k % self._report[0] == self._report[1]:
+            out = discrete_state.get_mutable_vector(self._state).get_mutable_value()
+            self._sweep(x, query, out)
 
-    def _calc(self, context, output):
-        x = context.get_discrete_state(self._state).get_value()
-        done, slots, n = int(x[0]), self.SLOTS, RINGS * SENSORS
-        out = np.concatenate([np.full(n, np.inf), np.full(n, -1.0), np.zeros(2 * n)])
+    def _sweep(self, x, query, out):
+        """The last SLOTS firings' readings (those recorded in `x`) into `out`."""
+        done, slots = int(x[0]), self.SLOTS
         firings = range(max(0, done - slots), done)
-        if firings:
-            query = self._query.Eval(context)
-            poses = [None if prim is None else query.GetPoseInWorld(gid)
-                     for gid, prim in zip(self._ids, self._prims, strict=True)]
-            poses = [None if X is None else (X.rotation().matrix(), X.translation())
-                     for X in poses]
-            groups = [list(firings)] if not self._moving else [[k] for k in firings]
-            for group in groups:
-                self._cast(x, group, poses, out)
-        output.SetFromVector(out)
+        poses = [None if prim is None else query.GetPoseInWorld(gid)
+                 for gid, prim in zip(self._ids, self._prims, strict=True)]
+        poses = [None if X is None else (X.rotation().matrix(), X.translation())
+                 for X in poses]
+        groups = [list(firings)] if not self._moving else [[k] for k in firings]
+        for group in groups:
+            self._cast(x, group, poses, out)
 
     def _cast(self, x, group, poses, out):
         """The readings of the firings of `group` (one cast) into `out`."""

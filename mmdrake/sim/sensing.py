@@ -17,7 +17,7 @@ from pydrake.geometry import Role
 from mmdrake.core.avoid_static_obstacle import AvoidStaticObstacles, RepulsionProfile
 from mmdrake.perception.heading_camera import add_heading_cameras
 from mmdrake.perception.map_navigator import MapNavigator
-from mmdrake.perception.obstacle_map import REGION_NAMES, ObstacleMap
+from mmdrake.perception.obstacle_map import REGION_NAMES, ObstacleMap, sonar_schedule
 from mmdrake.perception.sonar import SonarRing
 from mmdrake.perception.wrist_camera import add_wrist_camera, warm_up
 from mmdrake.pilot.navigator import route_navigator
@@ -34,12 +34,14 @@ def add_sensing(w, profile: RepulsionProfile):
     inspector = world.scene_graph.model_inspector()
     obstacle_ids = list(world.obstacle_names)
     moving = set(world.moving.geometry_ids) if world.moving is not None else set()
+    every, echoes_step = sonar_schedule(s.control_period)  # the map's read of the ring
     truth = w.add(AvoidStaticObstacles(
         w.robot, world.robot_geometries, world.obstacle_names, profile=profile),
         TRUTH, query=w.query, position=w.position)
     ring = w.add(SonarRing(
         w.robot, [(gid, inspector.GetShape(gid)) for gid in obstacle_ids],
-        period=s.control_period, seed=s.seed, moving=moving), "sonar_ring",
+        period=s.control_period, seed=s.seed, moving=moving,
+        report_every=every, report_step=echoes_step - 1), "sonar_ring",
         position=w.position, query=w.query)
     keep = {gid if gid in moving else inspector.GetGeometryIdByName(
         inspector.GetFrameId(gid), Role.kPerception, f"{name}_visual")
