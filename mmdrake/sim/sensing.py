@@ -15,11 +15,14 @@ import dataclasses
 from pydrake.geometry import Role
 
 from mmdrake.core.avoid_static_obstacle import AvoidStaticObstacles, RepulsionProfile
+from mmdrake.core.robot import BASE_RADIUS
+from mmdrake.perception import heading_camera
+from mmdrake.perception import look_around as start_look
 from mmdrake.perception.heading_camera import add_heading_cameras
 from mmdrake.perception.map_navigator import MapNavigator
 from mmdrake.perception.obstacle_map import REGION_NAMES, ObstacleMap
 from mmdrake.perception.sonar import SonarRing
-from mmdrake.perception.wrist_camera import add_wrist_camera, warm_up
+from mmdrake.perception.wrist_camera import DepthProjection, add_wrist_camera, warm_up
 from mmdrake.pilot.navigator import route_navigator
 from mmdrake.pilot.state import PilotEvent
 from mmdrake.sim import config as sc
@@ -125,3 +128,29 @@ def warm_up_cameras(built, root_context):
     sg = built.scene_graph
     query = sg.get_query_output_port().Eval(sg.GetMyContextFromRoot(root_context))
     return warm_up(query, built.scenario.room.size)
+
+
+def look_around(built, root_context):
+    """In sensed mode, the heading cameras' images as the wheels turn a half
+    turn before the start (`look_around`), within the avoid schema's influence
+    of the base's side, put in the map's state in the simulator's context
+    `root_context`: the start's map. Returns the map, or None without sensors."""
+    obstacle_map = built.systems.get("obstacle_map")
+    if obstacle_map is None:
+        return None
+    sg = built.scene_graph
+    query = sg.get_query_output_port().Eval(sg.GetMyContextFromRoot(root_context))
+    context = obstacle_map.GetMyMutableContextFromRoot(root_context)
+    state = context.get_mutable_abstract_state(0)  # the map, its one state
+    m = state.get_value()
+    projection = DepthProjection(heading_camera.camera_info())
+    s = built.scenario
+    reach = BASE_RADIUS + s.controller.avoid_obstacles.influence
+    for name in heading_camera.NAMES:
+        shots = start_look.images(built.systems[f"{name}_camera"], root_context, query)
+        m = start_look.take_in(m, shots, projection, query, list(built.obstacle_names),
+                               (s.start.base_x, s.start.base_y), reach)
+    state.set_value(m)
+    obstacle_map.latest = m
+    obstacle_map.history[0] = (0.0, m)
+    return m

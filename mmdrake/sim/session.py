@@ -51,6 +51,7 @@ def simulate(built: MobileManipulatorDiagram, *,
     # Python runs at the simulator's other steps (the dynamic plant's).
     simulator = Simulator(built.diagram)
     sensing.warm_up_cameras(built, simulator.get_context())
+    sensing.look_around(built, simulator.get_context())
     # The objects that exist now (the diagram, the pilot's maps) are moved out of
     # the cyclic collector's reach while the loop runs: a full collection would
     # otherwise scan them all inside one control step, past its deadline.
