@@ -32,12 +32,19 @@ from mmdrake.core.robot import (
     horizontal_reach,
 )
 from mmdrake.pilot import carry
-from mmdrake.pilot.navigator import BaseMap, Navigator, base_region, goal_region
+from mmdrake.pilot.navigator import (
+    BaseMap,
+    Navigator,
+    base_region,
+    goal_region,
+    inner_reach,
+)
 
 TIMED_MARGIN = 0.05  # m: the timed motion's clearance from the obstacles
 TIMED_HEIGHT = 1.2  # m: obstacles reaching below this count (the arm carried over the base)
 TIMED_SLACK = 0.05  # m: the motion ends this far inside the arm's reach (goals 0.6 m up)
 TIMED_LOW_SLACK = 0.15  # m: the same for the lowest goals the arm reaches clear of the base
+TIMED_RING = 0.01  # m: the slack leaves at least this much of the reach past its inner edge
 TIMED_TURN_RATE = 1.0  # (fraction of STEER_RATE_LIMIT): the motion's steering rate at most
 WINDOW_MARGIN = 2.0  # m: the timed motion's grid beyond the start and the goal's reach
 EXACT_EXPANSIONS = 1000  # (states): the exact search's effort before the weighted one
@@ -290,9 +297,14 @@ def timed_slack(goal_height: float) -> float:
     goals 0.6 m high and up, rising linearly to TIMED_LOW_SLACK at the lowest
     height the arm reaches clear of the base. Near it the arm reaches the goal only
     steeply down, in few poses, and a base stopped at the edge of the reach can
-    leave it pinned against an obstacle beside the goal."""
+    leave it pinned against an obstacle beside the goal. At most what leaves
+    TIMED_RING of the reach beyond its inner edge (`navigator.inner_reach`): for
+    the lowest goals the ring of places the arm reaches from is narrow, and a
+    larger slack would leave none."""
     low = (0.6 - goal_height) / (0.6 - MIN_CONTACT_FREE_GOAL_HEIGHT)
-    return TIMED_SLACK + (TIMED_LOW_SLACK - TIMED_SLACK) * min(max(low, 0.0), 1.0)
+    slack = TIMED_SLACK + (TIMED_LOW_SLACK - TIMED_SLACK) * min(max(low, 0.0), 1.0)
+    ring = horizontal_reach(goal_height) - inner_reach(goal_height) - TIMED_RING
+    return min(slack, max(ring, 0.0))
 
 
 def plan_to_reach(obstacles, room_size: float, goal, start, waist_limit: float,

@@ -30,6 +30,7 @@ import numpy as np
 from mmdrake.core.robot import BASE_HEIGHT, BASE_RADIUS, horizontal_reach
 
 ROUTE_CLEARANCE = 0.35  # m: the pilot's routes keep this clearance where they can
+UNDER_GOAL = 0.02  # m: a goal below the base's top is at least this beyond the base's edge
 
 _STEPS = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))
 
@@ -180,6 +181,13 @@ class BaseMap:
         return np.array([self.axis[i], self.axis_y[j]])
 
 
+def inner_reach(goal_height: float) -> float:
+    """The nearest the base's axis comes to the goal in the plane (m): off the
+    goal's own spot, by UNDER_GOAL beyond the base's edge, for goals below the
+    base's top; 0 above it."""
+    return BASE_RADIUS + UNDER_GOAL if goal_height < BASE_HEIGHT else 0.0
+
+
 def goal_region(base_map: BaseMap, goal, slack: float = 0.0,
                 waist_limit: float = math.pi) -> np.ndarray:
     """Free cells from which the arm reaches the goal: within its horizontal reach
@@ -199,7 +207,7 @@ def goal_region(base_map: BaseMap, goal, slack: float = 0.0,
     near = (base_map.clearance[box] > 0) & (to_goal <= reach)
     near &= np.abs(np.arctan2(dy, dx)) <= waist_limit
     if goal[2] < BASE_HEIGHT:
-        near &= to_goal > BASE_RADIUS + 0.02
+        near &= to_goal > inner_reach(goal[2])
     region[box] = near
     return region
 
