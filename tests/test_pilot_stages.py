@@ -9,17 +9,19 @@ import numpy as np
 import pytest
 
 from mmdrake.core.damping import PiecewiseLinear
-from mmdrake.core.robot import MIN_CONTACT_FREE_GOAL_HEIGHT
+from mmdrake.core.robot import MIN_CONTACT_FREE_GOAL_HEIGHT, horizontal_reach
 from mmdrake.pilot import stages
 from mmdrake.pilot import state as state_module
 from mmdrake.pilot.config import PilotConfig
 from mmdrake.pilot.damping_choice import choose_damping, fast_damping
 from mmdrake.pilot.motion_plan import (
     TIMED_LOW_SLACK,
+    TIMED_RING,
     TIMED_SLACK,
     TimedMotion,
     timed_slack,
 )
+from mmdrake.pilot.navigator import inner_reach
 from mmdrake.pilot.stages import (
     ESCAPE_AVOID_PAST,
     ESCAPE_NOISE,
@@ -453,8 +455,12 @@ def test_the_damping_is_the_scenarios_when_given_else_fast():
 
 def test_the_timed_slack_rises_for_the_lowest_goals():
     assert timed_slack(0.8) == timed_slack(0.6) == TIMED_SLACK
-    assert timed_slack(MIN_CONTACT_FREE_GOAL_HEIGHT) == pytest.approx(TIMED_LOW_SLACK)
-    assert timed_slack(0.0) == pytest.approx(TIMED_LOW_SLACK)
+    assert TIMED_SLACK < timed_slack(0.5) < timed_slack(0.46) < TIMED_LOW_SLACK
+    # At the lowest heights it leaves TIMED_RING of the reach past its inner edge.
+    low = MIN_CONTACT_FREE_GOAL_HEIGHT
+    assert timed_slack(low) == pytest.approx(
+        horizontal_reach(low) - inner_reach(low) - TIMED_RING)
+    assert timed_slack(low) < TIMED_LOW_SLACK
 
 
 # The LeafSystem.
