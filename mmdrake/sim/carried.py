@@ -54,12 +54,14 @@ def carried_poses(robot, s: sc.Scenario, bases=None, folding=None):
         if q is None:
             continue
         if problem.unfolds(q, folded(arm_target(robot, q)), FINAL_CLEARANCE):
-            yield _pose(robot, q)
+            yield pose_at(robot, q)
         elif folding is not None:
             folding.append(q)
 
 
-def _pose(robot, q, path=()) -> FinalPose:
+def pose_at(robot, q, path=()) -> FinalPose:
+    """The final pose of the positions `q` (its carry pose the arm folded at the
+    base's place), with a joint-space `path` to it, if any."""
     idx = robot.q_index
     arm = arm_target(robot, q)
     base = (float(q[idx["base_x"]]), float(q[idx["base_y"]]))
@@ -79,7 +81,7 @@ def _planned_poses(robot, s: sc.Scenario, folding):
         start[[idx["shoulder"], idx["elbow"], idx["wrist_tilt"]]] = 0.0
         path = plan_path(problem, start, q, FINAL_CLEARANCE)
         if path is not None:
-            yield _pose(robot, q, tuple(tuple(p[cols].tolist()) for p in path))
+            yield pose_at(robot, q, tuple(tuple(p[cols].tolist()) for p in path))
 
 
 def _joined_pose(poses, base_map, start, margin: float) -> FinalPose | None:
@@ -119,7 +121,7 @@ def carried_plan(robot, s: sc.Scenario, known, room: float, start, waist: float,
             return found
         if planned is None:  # the ways in joint space, planned once
             planned = list(_planned_poses(robot, s, [q for q in folding if _joined_pose(
-                [_pose(robot, q)], base_map, start, TIGHT_MARGIN) is not None]))
+                [pose_at(robot, q)], base_map, start, TIGHT_MARGIN) is not None]))
         found = _to_pose(planned, *args, margins, " and unfolded along a way planned "
                          "in joint space")
         if found is not None:

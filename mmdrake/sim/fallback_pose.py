@@ -22,7 +22,7 @@ from mmdrake.extensions.move_to_configuration import arm_target
 from mmdrake.pilot.state import FinalPose
 from mmdrake.pilot.tuck import span_at
 from mmdrake.sim import config as sc
-from mmdrake.sim.carried import FINAL_CLEARANCE, folded
+from mmdrake.sim.carried import FINAL_CLEARANCE, folded, pose_at
 from mmdrake.sim.feasibility import ReachProblem, near_goal
 from mmdrake.sim.joint_path import plan_path
 
@@ -55,20 +55,12 @@ def fallback_pose(robot, s: sc.Scenario, known, tuck_spans=None):
                 continue
             arm = arm_target(robot, q)
             if problem.unfolds(q, folded(arm), FINAL_CLEARANCE):
-                return _final(robot, q)
+                return pose_at(robot, q)
             solved.append(q)
         span = (None if tuck_spans is None or not solved
                 else span_at(tuck_spans(motion), float(motion.arc[-1])))
         return None if span is None else _planned(robot, problem, solved, end, span[2])
     return pose
-
-
-def _final(robot, q, path=()) -> FinalPose:
-    idx = robot.q_index
-    arm = arm_target(robot, q)
-    base = (float(q[idx["base_x"]]), float(q[idx["base_y"]]))
-    return FinalPose(base, tuple(arm.tolist()), base, tuple(folded(arm).tolist()),
-                     path=path)
 
 
 def _planned(robot, problem, solved, end, waist: float) -> FinalPose | None:
@@ -83,5 +75,5 @@ def _planned(robot, problem, solved, end, waist: float) -> FinalPose | None:
         path = plan_path(problem, start, q, FINAL_CLEARANCE)
         if path is not None:
             cols = [idx["base_x"], idx["base_y"], *robot.arm_q]
-            return _final(robot, q, tuple(tuple(p[cols].tolist()) for p in path))
+            return pose_at(robot, q, tuple(tuple(p[cols].tolist()) for p in path))
     return None
