@@ -195,13 +195,14 @@ class SonarRing(LeafSystem):
         slot, slots = k % self.SLOTS, self.SLOTS
         x[0] = k + 1
         x[1 + slot], x[1 + slots + slot] = q[self._i_xy[0]], q[self._i_xy[1]]
-        query = self._query.Eval(context)
+        report = k % self._report[0] == self._report[1]
+        query = self._query.Eval(context) if self._moving or report else None
         if self._moving:
             start = 1 + 2 * slots + 3 * len(self._moving) * slot
             for m, i in enumerate(self._moving):
                 x[start + 3 * m:start + 3 * m + 3] = query.GetPoseInWorld(
                     self._ids[i]).translation()
-        if k % self._report[0] == self._report[1]:
+        if report:
             out = discrete_state.get_mutable_vector(self._state).get_mutable_value()
             self._sweep(x, query, out)
 
