@@ -26,7 +26,7 @@ import math
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
-from mmdrake.perception.obstacle_map import CAMERA_CELL, CLEAR_TOLERANCE, SEEN_TOLERANCE
+from mmdrake.perception.obstacle_map import take_in_image
 from mmdrake.perception.voxel_map import VoxelMap
 from mmdrake.perception.wrist_camera import DepthProjection
 
@@ -62,22 +62,10 @@ def _within(points: np.ndarray, axis, reach: float) -> np.ndarray:
 def take_in(m: VoxelMap, shots, projection: DepthProjection, query,
             obstacle_ids, axis, reach: float) -> VoxelMap:
     """The map `m` with the images `shots` ((image, X_WC) each) in, as the
-    ObstacleMap takes a camera's image in, within `reach` of the base's `axis`
-    (x, y): the points each shows empty out, its points in (one per
-    CAMERA_CELL), and the obstacles its points lie on seen."""
+    ObstacleMap takes a camera's image in (`obstacle_map.take_in_image`), within
+    `reach` of the base's `axis` (x, y)."""
     index = {gid.get_value(): i for i, gid in enumerate(obstacle_ids)}
     for image, X_WC in shots:
-        if len(m):
-            m = m.without(projection.free(m.points, image.data, X_WC, CLEAR_TOLERANCE)
-                          & _within(m.points, axis, reach))
-        before = len(m)
-        points = projection.points(image.data, X_WC)
-        m = m.added(points[_within(points, axis, reach)], cell=CAMERA_CELL)
-        seen = set()
-        for p in m.points[before:]:
-            for d in query.ComputeSignedDistanceToPoint(p, SEEN_TOLERANCE):
-                i = index.get(d.id_G.get_value())
-                if i is not None:
-                    seen.add(i)
-        m = m.added((), seen)
+        m = take_in_image(m, image.data, X_WC, projection, query, index,
+                          near=lambda p: _within(p, axis, reach))
     return m

@@ -110,6 +110,34 @@ def sonar_schedule(period: float) -> tuple[int, int]:
     return every, every // 4
 
 
+def take_in_image(m: VoxelMap, depth: np.ndarray, X_WC, projection, query,
+                  obstacle_index: dict, near=None) -> VoxelMap:
+    """The map `m` with a depth image (its pixels `depth`, the camera at `X_WC`)
+    taken in: the map points it shows empty out (nearer the camera than their
+    pixel by over CLEAR_TOLERANCE), its points in (one per CAMERA_CELL), and the
+    obstacles some of its new points lie on seen (`obstacle_index`: a geometry's
+    id value to its index; SEEN_SAMPLES of them at most, through `query`).
+    `near`, a function of points (N x 3) to booleans, keeps the change to the
+    points it holds (None: all)."""
+    keep = (lambda p: np.ones(len(p), dtype=bool)) if near is None else near
+    points = projection.points(depth, X_WC)
+    if len(m):
+        m = m.without(projection.free(m.points, depth, X_WC, CLEAR_TOLERANCE)
+                      & keep(m.points))
+    before = len(m)
+    m = m.added(points[keep(points)], cell=CAMERA_CELL)
+    if len(m) == before or len(m.seen) == len(obstacle_index):
+        return m
+    seen = set()
+    new = m.points[before:]
+    for p in new[::max(1, len(new) // SEEN_SAMPLES)]:
+        for d in query.ComputeSignedDistanceToPoint(p, SEEN_TOLERANCE):
+            index = obstacle_index.get(d.id_G.get_value())
+            if index is not None:
+                seen.add(index)
+    return m.added((), seen) if seen else m
+
+
 class MapRegion:
     """Stands in for an obstacle's GeometryId in a Proximity pair from the map."""
 
@@ -283,24 +311,9 @@ class ObstacleMap(LeafSystem):
 
     def _add_camera(self, context, m: VoxelMap, depth_in, pose_in,
                     projection) -> VoxelMap:
-        depth = depth_in.port.Eval(context)
-        X_WC = pose_in.port.Eval(context)
-        points = projection.points(depth.data, X_WC)
-        if len(m):
-            m = m.without(projection.free(m.points, depth.data, X_WC, CLEAR_TOLERANCE))
-        before = len(m)
-        m = m.added(points, cell=CAMERA_CELL)
-        if len(m) == before or len(m.seen) == len(self._obstacle_index):
-            return m
-        query = self._query.Eval(context)
-        seen = set()
-        new = m.points[before:]
-        for p in new[::max(1, len(new) // SEEN_SAMPLES)]:
-            for d in query.ComputeSignedDistanceToPoint(p, SEEN_TOLERANCE):
-                index = self._obstacle_index.get(d.id_G.get_value())
-                if index is not None:
-                    seen.add(index)
-        return m.added((), seen) if seen else m
+        return take_in_image(m, depth_in.port.Eval(context).data,
+                             pose_in.port.Eval(context), projection,
+                             self._query.Eval(context), self._obstacle_index)
 
     def _calc_proximity(self, context, output):
         m = context.get_abstract_state(self._map).get_value()
