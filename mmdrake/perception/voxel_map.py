@@ -47,26 +47,43 @@ class Cone(NamedTuple):
     margin: float = VOXEL
 
 
-def _candidates(points: np.ndarray, cones: list) -> tuple[np.ndarray, np.ndarray]:
+class _Cones(NamedTuple):
+    """The cones' fields as arrays, one entry a cone."""
+
+    apex: np.ndarray
+    bearing: np.ndarray
+    half: np.ndarray
+    el_half: np.ndarray
+    limit: np.ndarray  # free_range less margin
+    start: np.ndarray  # from_range
+
+    @classmethod
+    def of(cls, cones: list) -> _Cones:
+        return cls(np.array([np.asarray(c.apex, dtype=float) for c in cones]),
+                   np.array([c.bearing for c in cones]),
+                   np.array([c.half_angle for c in cones]),
+                   np.array([c.half_angle if c.elevation is None else c.elevation
+                             for c in cones]),
+                   np.array([c.free_range - c.margin for c in cones]),
+                   np.array([c.from_range for c in cones]))
+
+
+def _candidates(points: np.ndarray, c: _Cones) -> tuple[np.ndarray, np.ndarray]:
     """(point, cone) index pairs that may lie inside: within the cone's range and
     angles, by bounds a little wide (products, no angles), so the exact test of
     `_members` decides."""
-    apex = np.array([np.asarray(c.apex, dtype=float) for c in cones])
-    bearing = np.array([c.bearing for c in cones])
-    half = np.array([c.half_angle for c in cones])
-    el_half = np.array([c.half_angle if c.elevation is None else c.elevation
-                        for c in cones])
-    limit = np.array([c.free_range - c.margin for c in cones]) + 1e-6
+    limit = c.limit + 1e-6
     # Beyond 80 deg a tangent bounds nothing: such a cone's angles are not bounded.
-    wide_az, wide_el = half >= 1.4, el_half >= 1.4
-    tan_az = np.tan(np.where(wide_az, 0.0, half)) * 1.001
-    tan_el = np.tan(np.where(wide_el, 0.0, el_half)) * 1.001
-    vx = points[:, :1] - apex[:, 0]
-    vy = points[:, 1:2] - apex[:, 1]
-    vz = points[:, 2:] - apex[:, 2]
+    wide_az, wide_el = c.half >= 1.4, c.el_half >= 1.4
+    tan_az = np.tan(np.where(wide_az, 0.0, c.half)) * 1.001
+    tan_el = np.tan(np.where(wide_el, 0.0, c.el_half)) * 1.001
+    vx = points[:, :1] - c.apex[:, 0]
+    vy = points[:, 1:2] - c.apex[:, 1]
+    vz = points[:, 2:] - c.apex[:, 2]
     h2 = vx * vx + vy * vy
-    ahead = vx * np.cos(bearing) + vy * np.sin(bearing)
-    side = vy * np.cos(bearing) - vx * np.sin(bearing)
+    cos_b, sin_b = np.cos(c.bearing), np.sin(c.bearing)
+    ahead = vx * cos_b + vy * sin_b
+    side = vy * cos_b - vx * sin_b
     near = ((h2 + vz * vz < limit * limit)
             & (((ahead > -1e-9) & (np.abs(side) <= ahead * tan_az + 1e-9)) | wide_az)
             & ((vz * vz <= h2 * tan_el * tan_el + 1e-12) | wide_el))
@@ -78,21 +95,15 @@ def _members(points: np.ndarray, cones: list) -> list[np.ndarray]:
     test on the candidate pairs, all cones' at once."""
     if not cones or not len(points):
         return [np.zeros(0, dtype=np.intp) for _ in cones]
-    pi, ci = _candidates(points, cones)
-    apexes = np.array([np.asarray(c.apex, dtype=float) for c in cones])
-    v = points[pi] - apexes[ci]
+    c = _Cones.of(cones)
+    pi, ci = _candidates(points, c)
+    v = points[pi] - c.apex[ci]
     rho = np.hypot(v[:, 0], v[:, 1])
-    bearing = np.array([c.bearing for c in cones])[ci]
-    az = (np.arctan2(v[:, 1], v[:, 0]) - bearing + math.pi) % (2 * math.pi) - math.pi
+    az = (np.arctan2(v[:, 1], v[:, 0]) - c.bearing[ci] + math.pi) % (2 * math.pi) - math.pi
     el = np.arctan2(v[:, 2], rho)
-    half = np.array([c.half_angle for c in cones])
-    el_half = np.array([c.half_angle if c.elevation is None else c.elevation
-                        for c in cones])
-    limit = np.array([c.free_range - c.margin for c in cones])
-    start = np.array([c.from_range for c in cones])
     r = np.hypot(rho, v[:, 2])
-    inside = ((np.abs(az) <= half[ci]) & (np.abs(el) <= el_half[ci])
-              & (r < limit[ci]) & (r >= start[ci]))
+    inside = ((np.abs(az) <= c.half[ci]) & (np.abs(el) <= c.el_half[ci])
+              & (r < c.limit[ci]) & (r >= c.start[ci]))
     pi, ci = pi[inside], ci[inside]
     order = np.argsort(ci, kind="stable")
     bounds = np.searchsorted(ci[order], np.arange(len(cones) + 1))
