@@ -256,6 +256,16 @@ class ObstacleMap(LeafSystem):
             {self.abstract_state_ticket(self._map), self._query.ticket(),
              self._truth.ticket()})
 
+    def map_in(self, context) -> VoxelMap:
+        """The map in this system's `context`."""
+        return context.get_abstract_state(self._map).get_value()
+
+    def start_with(self, context, m: VoxelMap):
+        """Makes `m` the map at the start, in `context` (before the simulation)."""
+        context.get_mutable_abstract_state(self._map).set_value(m)
+        self.latest = m
+        self.history[0] = (0.0, m)
+
     def _update(self, context, state):
         t = context.get_time()
         before = context.get_abstract_state(self._map).get_value()

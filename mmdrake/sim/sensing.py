@@ -144,8 +144,7 @@ def look_around(built, root_context):
     sg = built.scene_graph
     query = sg.get_query_output_port().Eval(sg.GetMyContextFromRoot(root_context))
     context = obstacle_map.GetMyMutableContextFromRoot(root_context)
-    state = context.get_mutable_abstract_state(0)  # the map, its one state
-    m = state.get_value()
+    m = obstacle_map.map_in(context)
     projection = DepthProjection(heading_camera.camera_info())
     s = built.scenario
     reach = BASE_RADIUS + s.controller.avoid_obstacles.influence
@@ -153,7 +152,5 @@ def look_around(built, root_context):
         shots = start_look.images(built.systems[f"{name}_camera"], root_context, query)
         m = start_look.take_in(m, shots, projection, query, list(built.obstacle_names),
                                (s.start.base_x, s.start.base_y), reach)
-    state.set_value(m)
-    obstacle_map.latest = m
-    obstacle_map.history[0] = (0.0, m)
+    obstacle_map.start_with(context, m)
     return m
